@@ -49,6 +49,7 @@ class SegmentStats:
     lost_replies: int = 0
     max_service_us: float = 0.0       # receive -> reply sent, worst frame (set by the server)
     max_stall_us: float = 0.0         # longest the server loop was away from the socket
+    link_downs: int = 0               # times the socket reported its link down
     by_command: dict[str, int] = field(default_factory=dict)
 
 

@@ -6,6 +6,7 @@ the ESC model needs no locks and a frame always sees a consistent process image.
 """
 from __future__ import annotations
 
+import errno
 import gc
 import os
 import selectors
@@ -25,6 +26,7 @@ class ControlSocketError(OSError):
     """The --control socket could not be created."""
 
 
+LINK_ERRNOS = (errno.ENETDOWN, errno.ENXIO, errno.ENODEV)
 PACKET_OUTGOING = 4          # sll_pkttype of frames this host sent (our own replies)
 MAX_FRAME = 1518 + 4
 
@@ -178,6 +180,13 @@ class EmulatorServer:
                 data, address = sock.recvfrom(MAX_FRAME)
             except BlockingIOError:
                 return
+            except OSError as exc:
+                # The link went down (ENETDOWN, reported once per socket): a slave outlives its
+                # cable; frames arrive again when the link is back up.
+                if exc.errno in LINK_ERRNOS:
+                    stats.link_downs += 1
+                    return
+                raise
             received_ns = time.perf_counter_ns()
             if address[2] == PACKET_OUTGOING or len(data) < 14 or data[6] & SOURCE_MAC_RETURNED:
                 continue         # our own transmission, or a frame already processed by a slave

@@ -35,6 +35,8 @@ class BusConfig:
     check_identity: bool = True
     #: How long one cycle waits for its frame; None = automatic (see receive_timeout_us).
     receive_timeout_s: float | None = None
+    #: Share of the period recovery work may take in one cycle (at least one action runs).
+    recovery_budget: float = 0.5
 
     def __post_init__(self):
         if not 0.0002 <= self.period_s <= 1.0:
@@ -58,6 +60,12 @@ class BusConfig:
             return int(self.receive_timeout_s * 1e6)
         auto_s = min(max(0.020, 2 * self.period_s), self.watchdog_ms / 2000.0)
         return int(auto_s * 1e6)
+
+    @property
+    def probe_timeout_us(self) -> int:
+        """Frame wait while the segment is silent: half a period (at most the normal wait),
+        so the cycle keeps its period while nothing answers."""
+        return max(200, min(self.receive_timeout_us, int(self.period_s * 0.5e6)))
 
 
 @dataclass
@@ -89,14 +97,15 @@ class ExchangeResult:
 class RecoveryEvent:
     """Something maintain() did or saw, for logs."""
 
-    position: int
+    position: int  # 0-based; -1 for the whole segment ('silent', 'answers')
     name: str
-    what: str  # 'lost', 'recovered', 'reconfigured', 'ack-error', 'op', 'failed'
+    what: str  # 'lost', 'recovered', 'reconfigured', 'ack-error', 'op', 'silent', 'answers', ...
     detail: str = ""
 
     def __str__(self) -> str:
         extra = f": {self.detail}" if self.detail else ""
-        return f"slave {self.position + 1} ({self.name}) {self.what}{extra}"
+        who = "segment" if self.position < 0 else f"slave {self.position + 1} ({self.name})"
+        return f"{who} {self.what}{extra}"
 
 
 class Bus(ABC):

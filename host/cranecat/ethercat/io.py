@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import time
 from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
 
 from .bus import Bus, BusConfig, RecoveryEvent, open_bus
 from .cyclic import CycleStats, Ticker
@@ -19,6 +21,21 @@ log = logging.getLogger(__name__)
 
 HEARTBEAT_FIELD = "heartbeat"
 HEARTBEAT_DEVICE = "output_slave"
+#: Consecutive cycles without valid inputs after which the outputs are forced neutral (the
+#: controller may hold its last command over one missing frame; a known-down slave or a
+#: silent segment forces neutral at once).
+STALE_INPUT_CYCLES = 2
+
+
+@dataclass(frozen=True)
+class Outage:
+    """One stretch of cycles whose inputs were not all valid, and how it ended."""
+
+    first_cycle: int
+    cycles: int
+    duration_s: float        # first invalid cycle -> first valid one
+    after_answer_s: float    # first returned frame -> first valid cycle (the recovery time)
+    wkc_errors: int
 
 
 class EtherCatIO:
@@ -37,6 +54,14 @@ class EtherCatIO:
         self._rx = {k: codec(k, "rx") for k in keys}
         self._tx = {k: codec(k, "tx") for k in keys}
         self._heartbeat = 0
+        from cranecat.pdo import clamp_servo_record, neutral_servo_record
+
+        self._clamp = clamp_servo_record
+        self._neutral = neutral_servo_record()
+        self._invalid_streak = 0
+        self.outages: list[Outage] = []
+        self._outage_start: tuple[int, float, int] | None = None  # cycle, time, wkc errors
+        self._answered_at: float | None = None
         # AL states are read every state_check_s even when the WKC is fine: a slave can drop
         # to SAFEOP+ERROR while its ESC still counts the LRW (as the emulator's does).
         self._check_every = max(1, round(state_check_s / bus.options.period_s))
@@ -50,15 +75,25 @@ class EtherCatIO:
     def period_s(self) -> float:
         return self.bus.options.period_s
 
+    @property
+    def inputs_fresh(self) -> bool:
+        """False once the inputs were invalid long enough (or a slave is known down) that the
+        outputs go out neutral."""
+        return self._invalid_streak < STALE_INPUT_CYCLES and not self.bus.degraded
+
     def _encode(self, outputs: Mapping[str, Mapping | None]) -> dict[str, bytes]:
         raw = {}
+        fresh = self.inputs_fresh
         for key, c in self._rx.items():
             record = dict(outputs.get(key) or {})
-            if key == HEARTBEAT_DEVICE and HEARTBEAT_FIELD not in record:
-                # The output slave goes neutral when the heartbeat stalls for 100 ms, so a
-                # caller that does not count it still gets a live one.
-                self._heartbeat = (self._heartbeat + 1) & 0xFFFF
-                record[HEARTBEAT_FIELD] = self._heartbeat
+            if key == HEARTBEAT_DEVICE:
+                # Commands computed from stale inputs are not sent; within the YAML's limits otherwise.
+                record = self._clamp(record) if fresh else {**record, **self._neutral}
+                if HEARTBEAT_FIELD not in record:
+                    # The output slave goes neutral when the heartbeat stalls for 100 ms, so a
+                    # caller that does not count it still gets a live one.
+                    self._heartbeat = (self._heartbeat + 1) & 0xFFFF
+                    record[HEARTBEAT_FIELD] = self._heartbeat
             raw[key] = c.encode_fast(record)
         return raw
 
@@ -73,10 +108,32 @@ class EtherCatIO:
                 log.warning("%s", event)
                 if self._on_event:
                     self._on_event(event)
-        return {
+        decoded = {
             key: (self._tx[key].decode_fast(data) if data is not None else None)
             for key, data in result.inputs.items()
         }
+        self._track_outage(all(v is not None for v in decoded.values()), result.wkc >= 0, result.ok)
+        return decoded
+
+    def _track_outage(self, valid: bool, answered: bool, ok: bool) -> None:
+        now = time.monotonic()
+        if not valid:
+            self._invalid_streak += 1
+            if self._outage_start is None:
+                self._outage_start = (self.stats.cycles, now, self.stats.wkc_errors - (0 if ok else 1))
+                self._answered_at = None
+            if not answered:
+                self._answered_at = None   # silent again: the answer that counts comes later
+            elif self._answered_at is None:
+                self._answered_at = now
+            return
+        self._invalid_streak = 0
+        if self._outage_start is not None and not self.bus.degraded:
+            cycle, start, errors = self._outage_start
+            answered_at = self._answered_at if self._answered_at is not None else now
+            self.outages.append(Outage(cycle, self.stats.cycles - cycle, now - start, now - answered_at,
+                                       self.stats.wkc_errors - errors))
+            self._outage_start = None
 
 
 @contextlib.contextmanager

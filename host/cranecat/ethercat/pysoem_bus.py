@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from .bus import Bus, BusConfig, ExchangeResult, RecoveryEvent, SlaveStatus
 from .errors import InterfaceError, NoSlavesError, NotConfiguredError, StateError
 from .recovery import SlaveSupervisor
+from .rxqueue import SoemSocket
 from .segment import ExpectedSlave, FoundSlave, check_identities, check_sizes, expected_segment
 from .states import AlState, describe_al_status, state_name
 
@@ -40,6 +41,8 @@ class PysoemBus(Bus):
         self._mapped = False
         self._supervisor: SlaveSupervisor | None = None
         self._key_by_position: dict[int, str] = {}
+        self._rxq = SoemSocket(None)
+        self._last_wkc = 0
 
     # -- queries ---------------------------------------------------------------------------
     @property
@@ -74,14 +77,16 @@ class PysoemBus(Bus):
     def open(self) -> None:
         master = self._pysoem.Master()
         try:
-            if self.netns:
-                from .netns import entered
+            with SoemSocket.attach() as soem_socket:
+                if self.netns:
+                    from .netns import entered
 
-                # The socket keeps its namespace after we switch back.
-                with entered(self.netns):
+                    # The socket keeps its namespace after we switch back.
+                    with entered(self.netns):
+                        master.open(self.iface)
+                else:
                     master.open(self.iface)
-            else:
-                master.open(self.iface)
+            self._rxq = soem_socket()
         except ConnectionError as exc:
             raise InterfaceError(
                 f"cannot open {self.iface!r}: {exc} (the interface must exist and SOEM needs "
@@ -89,8 +94,14 @@ class PysoemBus(Bus):
             ) from exc
         self._master = master
 
+    @property
+    def stale_frames(self) -> int:
+        """Frames discarded because they arrived after their request was given up."""
+        return self._rxq.stale_frames
+
     def scan(self) -> list[FoundSlave]:
         master = self.master
+        self._rxq.drain()
         count = master.config_init()
         if count <= 0:
             raise NoSlavesError(f"no EtherCAT slave answers on {self.iface}")
@@ -123,8 +134,10 @@ class PysoemBus(Bus):
         self.wait_for_state(AlState.SAFEOP)
         self._mapped = True
         self._key_by_position = {e.position: e.key for e in expected}
-        self._supervisor = SlaveSupervisor(master, [s.name for s in self._found],
-                                           retry_interval_s=max(self.options.period_s, 0.02))
+        self._supervisor = SlaveSupervisor(
+            master, [s.name for s in self._found], retry_interval_s=max(self.options.period_s, 0.02),
+            budget_s=self.options.period_s * self.options.recovery_budget,
+            before_transaction=self._rxq.drain)
         return list(self._found)
 
     def map_pdos(self) -> list[FoundSlave]:
@@ -169,6 +182,7 @@ class PysoemBus(Bus):
         raise self._state_error(AlState.OP)
 
     def _send_receive(self) -> int:
+        self._rxq.drain()
         self._master.send_processdata()
         return self._master.receive_processdata(self.options.receive_timeout_us)
 
@@ -198,6 +212,7 @@ class PysoemBus(Bus):
 
     def state(self) -> list[SlaveStatus]:
         master = self.master
+        self._rxq.drain()
         master.read_state()
         lost = self._supervisor.lost if self._supervisor else set()
         return [
@@ -216,10 +231,14 @@ class PysoemBus(Bus):
             if len(data) != exp.output_bytes:
                 raise ValueError(f"{exp.key}: {len(data)} output bytes, mapped {exp.output_bytes}")
             master.slaves[exp.position].output = data
+        silent = self._supervisor is not None and self._supervisor.silent
+        timeout_us = self.options.probe_timeout_us if silent else self.options.receive_timeout_us
+        self._rxq.drain()  # anything queued now answers an older request
         start = time.perf_counter()
         master.send_processdata()
-        wkc = master.receive_processdata(self.options.receive_timeout_us)
+        wkc = master.receive_processdata(timeout_us)
         rtt = time.perf_counter() - start
+        self._last_wkc = wkc
         return ExchangeResult(wkc, self.expected_wkc, self._valid_inputs(wkc), rtt)
 
     def _valid_inputs(self, wkc: int) -> dict[str, bytes | None]:
@@ -229,6 +248,8 @@ class PysoemBus(Bus):
         down, the others are valid when the counter reaches their share (a slave out of OP
         may still count, e.g. one in SAFEOP+ERROR; a lost one does not).
         """
+        if wkc <= 0:
+            return {e.key: None for e in self.expected}
         down = self._supervisor.down if self._supervisor else set()
         slaves = self._master.slaves
         share = sum(
@@ -243,11 +264,18 @@ class PysoemBus(Bus):
     def maintain(self) -> list[RecoveryEvent]:
         if self._supervisor is None:
             raise NotConfiguredError("config() must run before maintain()")
+        if self._last_wkc < 0:  # the frame did not come back: write nothing into the silence
+            return self._supervisor.segment_silent()
         return self._supervisor.check()
 
     @property
     def degraded(self) -> bool:
-        return bool(self._supervisor and self._supervisor.down)
+        return bool(self._supervisor and (self._supervisor.down or self._supervisor.silent))
+
+    @property
+    def silent(self) -> bool:
+        """True while the process-data frame does not come back at all."""
+        return bool(self._supervisor and self._supervisor.silent)
 
     def close(self) -> None:
         master, self._master = self._master, None
@@ -255,8 +283,10 @@ class PysoemBus(Bus):
             return
         try:
             if master.slaves:
+                self._rxq.drain()
                 master.state = AlState.INIT
                 master.write_state()
         finally:
             self._mapped = False
+            self._rxq.close()
             master.close()

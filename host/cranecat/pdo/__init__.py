@@ -13,7 +13,7 @@ from types import ModuleType
 from cranecat.pdo.codec import Codec, PdoLengthError, PdoValueError
 
 __all__ = ["codec", "device_info", "servo_limits", "Codec", "PdoLengthError", "PdoValueError",
-           "codecs_for_layout"]
+           "codecs_for_layout", "clamp_servo_record", "neutral_servo_record"]
 
 
 def _layout() -> ModuleType:
@@ -65,3 +65,33 @@ def servo_limits() -> list[tuple[str, int, int, int]]:
     """(name, min, max, neutral) of the output slave's limited rx entries, channel order."""
     fields = _pdo(_layout(), "output_slave", "rx")["fields"]
     return [(f["name"], f["min"], f["max"], f["neutral"]) for f in fields if "min" in f]
+
+
+def neutral_servo_record() -> dict[str, int]:
+    """Every limited output channel at its YAML neutral count."""
+    return {name: int(neutral) for name, _lo, _hi, neutral in servo_limits()}
+
+
+@lru_cache(maxsize=1)
+def _servo_table() -> tuple[tuple[str, int, int, int], ...]:
+    return tuple((name, int(lo), int(hi), int(neutral)) for name, lo, hi, neutral in servo_limits())
+
+
+def clamp_servo_record(record) -> dict:
+    """A copy of an output-slave record with every limited channel inside the YAML's limits.
+
+    0 is the contract's "no command" and passes; a value that is no finite number goes out
+    neutral; anything else is clamped to [min, max]. The slave clamps too — this keeps the
+    host from ever sending a count it would not accept.
+    """
+    out = dict(record)
+    for name, lo, hi, neutral in _servo_table():
+        if name not in out:
+            continue
+        value = out[name]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value \
+                or value in (float("inf"), float("-inf")):
+            out[name] = neutral
+        elif value != 0:
+            out[name] = int(min(max(round(value), lo), hi))
+    return out
