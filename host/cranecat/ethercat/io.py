@@ -102,7 +102,7 @@ class EtherCatIO:
         result = self.bus.exchange(self._encode(outputs))
         self.stats.record(result.wkc, result.expected_wkc, result.rtt_s, late)
         periodic = self.stats.cycles % self._check_every == 0
-        if not result.ok or periodic or self.bus.degraded:
+        if not result.ok or periodic or self.bus.degraded or getattr(self.bus, "silent", False):
             for event in self.bus.maintain():
                 self.events.append((self.stats.cycles, event))
                 log.warning("%s", event)

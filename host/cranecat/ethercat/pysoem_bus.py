@@ -12,6 +12,7 @@ from .segment import ExpectedSlave, FoundSlave, check_identities, check_sizes, e
 from .states import AlState, describe_al_status, state_name
 
 STATE_POLL_US = 50_000
+EC_NOFRAME = -1  # SOEM: no frame came back
 
 
 def _import_pysoem():
@@ -43,6 +44,8 @@ class PysoemBus(Bus):
         self._key_by_position: dict[int, str] = {}
         self._rxq = SoemSocket(None)
         self._last_wkc = 0
+        #: Process-data replies that answered another (older) frame, discarded.
+        self.foreign_replies = 0
 
     # -- queries ---------------------------------------------------------------------------
     @property
@@ -224,6 +227,7 @@ class PysoemBus(Bus):
         if not self._mapped:
             raise NotConfiguredError("config() and request_op() must run before exchange()")
         master = self._master
+        written = []
         for exp in self.expected:
             data = outputs.get(exp.key)
             if data is None:
@@ -231,6 +235,7 @@ class PysoemBus(Bus):
             if len(data) != exp.output_bytes:
                 raise ValueError(f"{exp.key}: {len(data)} output bytes, mapped {exp.output_bytes}")
             master.slaves[exp.position].output = data
+            written.append((exp.position, bytes(data)))
         silent = self._supervisor is not None and self._supervisor.silent
         timeout_us = self.options.probe_timeout_us if silent else self.options.receive_timeout_us
         self._rxq.drain()  # anything queued now answers an older request
@@ -238,8 +243,24 @@ class PysoemBus(Bus):
         master.send_processdata()
         wkc = master.receive_processdata(timeout_us)
         rtt = time.perf_counter() - start
+        if wkc >= 0 and not self._echo_matches(written):
+            self.foreign_replies += 1
+            wkc = EC_NOFRAME
         self._last_wkc = wkc
+        if wkc >= 0 and self._supervisor is not None:
+            self._supervisor.frame_returned()
         return ExchangeResult(wkc, self.expected_wkc, self._valid_inputs(wkc), rtt)
+
+    def _echo_matches(self, written: list[tuple[int, bytes]]) -> bool:
+        """True when the reply SOEM took is the answer to this cycle's frame.
+
+        The LRW comes back with the output bytes as sent (slaves only read them) and SOEM
+        copies the whole datagram into the IOmap, so the outputs read back equal this cycle's
+        only for its own reply; the heartbeat makes every cycle's outputs unique. A reply to an
+        older frame that happened to carry the same index fails here and counts as lost.
+        """
+        slaves = self._master.slaves
+        return all(bytes(slaves[pos].output) == data for pos, data in written)
 
     def _valid_inputs(self, wkc: int) -> dict[str, bytes | None]:
         """Inputs of the slaves whose data the working counter vouches for.
@@ -270,7 +291,7 @@ class PysoemBus(Bus):
 
     @property
     def degraded(self) -> bool:
-        return bool(self._supervisor and (self._supervisor.down or self._supervisor.silent))
+        return bool(self._supervisor and self._supervisor.down)
 
     @property
     def silent(self) -> bool:

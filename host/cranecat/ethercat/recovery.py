@@ -34,6 +34,9 @@ RECONFIG_TIMEOUT_US = 2000
 
 _AL_STATES = frozenset(int(s) for s in AlState)
 SEGMENT = -1  # RecoveryEvent position of segment-wide events
+#: Consecutive lost frames after which the segment counts as silent (all slaves down). One
+#: lost frame is a late frame on a loaded host: the controller rides through it.
+SILENT_AFTER_LOST = 2
 
 
 def plausible_state(raw: int) -> bool:
@@ -59,6 +62,7 @@ class SlaveSupervisor:
         self.lost: set[int] = set()
         #: True while the cycle's frame does not come back at all.
         self.silent = False
+        self._lost_frames = 0
 
     def _event(self, pos: int, what: str, detail: str = "") -> RecoveryEvent:
         if pos == SEGMENT:
@@ -66,19 +70,30 @@ class SlaveSupervisor:
         return RecoveryEvent(pos, self._names[pos] if pos < len(self._names) else "?", what, detail)
 
     def segment_silent(self) -> list[RecoveryEvent]:
-        """The cycle's frame did not return: every slave's data are invalid; nothing is sent."""
-        self.down.update(range(len(self._names)))
-        if self.silent:
-            return []
+        """The cycle's frame did not return: nothing is sent but the next probe; from the
+        second lost frame on every slave's data are invalid."""
         self.silent = True
+        self._lost_frames += 1
+        if self._lost_frames != SILENT_AFTER_LOST:
+            return []
+        self.down.update(range(len(self._names)))
         return [self._event(SEGMENT, "silent", "no frame returns; recovery waits for an answer")]
+
+    def frame_returned(self) -> None:
+        """A cycle's frame came back. After a single lost frame nothing else is needed; a
+        silent segment stays `silent` until check() has read the states."""
+        if self.silent and self._lost_frames < SILENT_AFTER_LOST:
+            self.silent = False
+            self._lost_frames = 0
 
     def check(self) -> list[RecoveryEvent]:
         """Read all states once and act on each slave not in OP. Returns what happened."""
         events: list[RecoveryEvent] = []
         if self.silent:
+            if self._lost_frames >= SILENT_AFTER_LOST:
+                events.append(self._event(SEGMENT, "answers", "frames return again"))
             self.silent = False
-            events.append(self._event(SEGMENT, "answers", "frames return again"))
+            self._lost_frames = 0
         self._before()
         self._master.read_state()
         start = now = self._clock()
