@@ -79,6 +79,11 @@ class SlaveSupervisor:
         self.down.update(range(len(self._names)))
         return [self._event(SEGMENT, "silent", "no frame returns; recovery waits for an answer")]
 
+    @property
+    def declared_silent(self) -> bool:
+        """Silent for SILENT_AFTER_LOST frames or more: the slaves count as down."""
+        return self.silent and self._lost_frames >= SILENT_AFTER_LOST
+
     def frame_returned(self) -> None:
         """A cycle's frame came back. After a single lost frame nothing else is needed; a
         silent segment stays `silent` until check() has read the states."""
