@@ -1,8 +1,9 @@
 """What both controllers share: mode selection, the output record, measured joints."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Mapping, Protocol, Sequence
 
 from cranecat.kinematics import knuckle_q3, tof_to_q4
 
@@ -19,6 +20,37 @@ def select_mode(op: OperatorInput, sensors_ok: bool) -> str:
     if op.auto and not op.manual and sensors_ok:
         return AUTO
     return IDLE
+
+
+#: What a reading of each value the controllers use can physically be (the sensor's own range
+#: with margin: AS5600 multi-turn angles, VL53L0X up to its 8190 mm "no target", MPU-6050 at
+#: its widest scale). A value outside, NaN or inf is a sensor or transfer fault.
+SENSOR_RANGES = {
+    "encoder1_rad": (-4 * math.pi, 4 * math.pi),
+    "encoder2_rad": (-4 * math.pi, 4 * math.pi),
+    "encoder3_rad": (-4 * math.pi, 4 * math.pi),
+    "tof_mm": (0.0, 8190.0),
+    "tilt_deg": (-180.0, 180.0),
+    "gyro_rate_dps": (-2000.0, 2000.0),
+}
+
+
+def sensor_fault(rec: Mapping) -> str | None:
+    """None when every value the controllers read is usable, else what is wrong with it.
+
+    The controllers treat a record with a fault like a lost sensor (Idle), whatever the health
+    word claims: a decoded all-0xFF frame, a NaN from a failed conversion, an inf.
+    """
+    for name, (lo, hi) in SENSOR_RANGES.items():
+        value = rec.get(name)
+        if value.__class__ not in (float, int) or not lo <= value <= hi:   # NaN fails too
+            return f"{name}={value!r}"
+    if rec.get("sample_counter").__class__ is not int:
+        return f"sample_counter={rec.get('sample_counter')!r}"
+    health = rec.get("health")
+    if health is not None and health.__class__ is not int:
+        return f"health={health!r}"
+    return None
 
 
 def measured_joints(rec: dict) -> tuple[float, float, float, float]:

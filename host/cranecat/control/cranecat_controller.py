@@ -26,7 +26,7 @@ from cranecat.kinematics import (IKError, crane_to_frame_xyz, forward_xyz, frame
 from cranecat.kinematics.geometry import L1, L2, L3, L5
 
 from . import ik
-from .base import AUTO, IDLE, MANUAL, ControlOutput, select_mode
+from .base import AUTO, IDLE, MANUAL, ControlOutput, select_mode, sensor_fault
 from .config import ControlConfig
 from .frames import limit_to_box
 from .joint_velocity import joint_rates
@@ -192,7 +192,10 @@ class CranecatController:
     # --- cycle ---
     def step(self, inputs: dict, op: OperatorInput, now_s: float) -> ControlOutput:
         rec = inputs.get("input_slave")
-        if rec is None and self._ride_through(op):
+        faulty = rec is not None and sensor_fault(rec) is not None
+        if faulty:
+            rec = None          # an unusable reading is a lost sensor: no ride-through, Idle below
+        elif rec is None and self._ride_through(op):
             # One lost frame (a late reply on a loaded master) is not sensor loss: Auto holds
             # its last valve counts for at most ride_through_cycles, then the checks below idle.
             self._missed += 1

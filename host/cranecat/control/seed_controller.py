@@ -14,7 +14,7 @@ from cranecat.kinematics import IKError, forward_xyz, telescope_rate_fast
 
 from . import ik
 
-from .base import AUTO, IDLE, MANUAL, ControlOutput, measured_joints, select_mode
+from .base import AUTO, IDLE, MANUAL, ControlOutput, measured_joints, select_mode, sensor_fault
 from .config import ControlConfig
 from .frames import limit_to_box, limit_to_end_stops, rot_y
 from .joystick import OperatorInput, cartesian_sticks_active, cartesian_velocity, normalise
@@ -49,6 +49,8 @@ class SeedController:
 
     def step(self, inputs: dict, op: OperatorInput, now_s: float) -> ControlOutput:
         rec = inputs.get("input_slave")
+        if rec is not None and sensor_fault(rec) is not None:
+            return self._sensor_lost(op)
         if rec is None:
             rec = self.last_input     # EtherCAT inputs keep their last value on a lost frame
         if rec is None:
@@ -73,6 +75,18 @@ class SeedController:
             return ControlOutput(counts=list(servo.idle), mode=mode, q=q, pos=pos, pos_ref=pos,
                                  sensors_ok=sensors_ok)
         return self._auto(rec, op, sticks, q, pos, now_s)
+
+    def _sensor_lost(self, op: OperatorInput) -> ControlOutput:
+        """A reading no sensor can give (NaN, inf, out of range): the seed's lost-sensor rule,
+        Idle — Manual stays available, as it needs no sensor."""
+        self.path.reset()
+        self.heave_active = False
+        q = measured_joints(self.last_input) if self.last_input is not None else (0.0,) * 4
+        pos = forward_xyz(*q)
+        mode = select_mode(op, False)
+        sticks = normalise(op, self.config.joystick)
+        counts = manual_counts(op, sticks, self.config.servo) if mode == MANUAL else list(self.config.servo.idle)
+        return ControlOutput(counts=counts, mode=mode, q=q, pos=pos, sensors_ok=False)
 
     def _tof_alive(self, tof: float) -> bool:
         """Seed stale check: only the ToF, exact equality with the last cycle, > 50 cycles."""
