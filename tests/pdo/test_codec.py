@@ -109,6 +109,28 @@ def test_bad_values_raise_value_error_naming_the_field(path, values, field):
 
 
 @pytest.mark.parametrize("path", ["encode", "encode_fast"])
+@pytest.mark.parametrize("device, direction, values, field", [
+    ("input_slave", "tx", {"encoder1_rad": math.nan}, "encoder1_rad"),
+    ("input_slave", "tx", {"tof_mm": math.inf}, "tof_mm"),
+    ("input_slave", "tx", {"tilt_deg": -math.inf}, "tilt_deg"),
+    ("input_slave", "tx", {"gyro_rate_dps": 1e39}, "gyro_rate_dps"),      # beyond float32
+    ("input_slave", "tx", {"encoder2_rad": "1.0"}, "encoder2_rad"),
+    ("input_slave", "tx", {"encoder3_rad": None}, "encoder3_rad"),
+    ("input_slave", "tx", {"enc1_ok": "yes"}, "enc1_ok"),
+    ("input_slave", "tx", {"enc1_magnet": None}, "enc1_magnet"),
+    ("input_slave", "tx", {"sample_counter": 1.5}, "sample_counter"),
+    ("output_slave", "rx", {"servo_slew": math.nan}, "servo_slew"),
+    ("output_slave", "rx", {"servo_boom": [1]}, "servo_boom"),
+    ("output_slave", "rx", {"heartbeat": None}, "heartbeat"),
+])
+def test_every_bad_value_is_one_pdo_value_error(path, device, direction, values, field):
+    with pytest.raises(PdoValueError) as info:
+        getattr(codec(device, direction), path)(values)
+    assert type(info.value) is PdoValueError
+    assert f"{field}=" in str(info.value)
+
+
+@pytest.mark.parametrize("path", ["encode", "encode_fast"])
 def test_sub_field_too_wide_is_rejected(path):
     with pytest.raises(PdoValueError, match="enc1_magnet"):
         getattr(codec("input_slave", "tx"), path)({"enc1_magnet": 4})
@@ -130,7 +152,7 @@ def _record_strategy(c):
     for f in c.fields:
         t = f["type"]
         if t == "REAL":
-            fields[f["name"]] = st.floats(width=32, allow_nan=False)
+            fields[f["name"]] = st.floats(width=32, allow_nan=False, allow_infinity=False)
         elif f.get("bits"):
             for b in f["bits"]:
                 fields[b["name"]] = st.booleans() if b["width"] == 1 else st.integers(0, (1 << b["width"]) - 1)

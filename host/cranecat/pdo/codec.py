@@ -23,6 +23,8 @@ _CONSTRUCT = {
 _STRUCT_CHAR = {"SINT": "b", "INT": "h", "DINT": "i", "LINT": "q", "USINT": "B", "UINT": "H",
                 "UDINT": "I", "ULINT": "Q", "REAL": "f", "LREAL": "d"}
 _FLOAT_TYPES = ("REAL", "LREAL")
+#: Largest finite value per float type; anything else (NaN, inf, beyond) is refused on encode.
+_FLOAT_MAX = {"REAL": struct.unpack("<f", b"\xff\xff\x7f\x7f")[0], "LREAL": 1.7976931348623157e308}
 
 
 class PdoLengthError(ValueError):
@@ -34,7 +36,7 @@ class PdoLengthError(ValueError):
 
 
 class PdoValueError(ValueError):
-    """A record value that does not fit its field (wrong type or out of range)."""
+    """A record value that does not fit its field (wrong type, out of range, NaN/inf)."""
 
 
 class Codec:
@@ -55,6 +57,8 @@ class Codec:
             names += [b["name"] for b in f.get("bits", ())]
         self.names = tuple(names)
         self._float = {f["name"] for f in self.fields if f["type"] in _FLOAT_TYPES}
+        self._float_type = {f["name"]: f["type"] for f in self.fields if f["type"] in _FLOAT_TYPES}
+        self._float_max = tuple((n, _FLOAT_MAX[t]) for n, t in self._float_type.items())
         self._struct = struct.Struct("<" + "".join(_STRUCT_CHAR[f["type"]] for f in self.fields))
         if self._struct.size != self.size:
             raise ValueError(f"{device} {direction}: layout size {self.size} != fields {self._struct.size}")
@@ -113,11 +117,28 @@ class Codec:
 
     def encode(self, values: Mapping[str, Any], builder=None) -> bytes:
         """record -> bytes via construct; missing fields are 0."""
-        words = self._words_from(values)
+        try:
+            words = self._words_from(values)
+        except (TypeError, ValueError, OverflowError) as exc:
+            if isinstance(exc, PdoValueError):
+                raise
+            raise PdoValueError(f"{self.device} {self.direction}: {exc}") from None
+        self._check_floats(words)
         try:
             return (builder or self._construct).build(words)
-        except (cs.ConstructError, struct.error, TypeError, OverflowError) as exc:
+        except (cs.ConstructError, struct.error, TypeError, OverflowError, ValueError) as exc:
             raise self._value_error(words, exc) from None
+
+    def _check_floats(self, words: Mapping[str, Any]) -> None:
+        for name, limit in self._float_max:
+            value = words.get(name, 0)
+            try:
+                finite = -limit <= value <= limit        # False for NaN
+            except TypeError:
+                finite = False
+            if not finite:
+                raise PdoValueError(f"{self.device} {self.direction}: {name}={value!r} is not a finite "
+                                    f"{self._float_type[name]}")
 
     # ---- fast path -----------------------------------------------------------------------
     # decode_fast / encode_fast are specialised per layout: straight-line Python source is
@@ -126,7 +147,9 @@ class Codec:
     # ever embedded as repr() string literals.
     def _build_fast_paths(self) -> None:
         env = {"_unpack": self._struct.unpack, "_pack": self._struct.pack, "_struct_error": struct.error,
-               "_len_error": self._len_error, "_value_error": self._value_error, "_bits_error": self._bits_error}
+               "_len_error": self._len_error, "_value_error": self._value_error, "_bits_error": self._bits_error,
+               "_check_floats": self._check_floats, "_PdoValueError": PdoValueError,
+               "_bit_value": self._bit_value}
         exec(compile(self._decode_source(), f"<pdo decode {self.device} {self.direction}>", "exec"), env)
         exec(compile(self._encode_source(), f"<pdo encode {self.device} {self.direction}>", "exec"), env)
         self.decode_fast = env["decode_fast"]
@@ -148,32 +171,49 @@ class Codec:
                 f"    return {{{', '.join(items)}}}\n")
 
     def _encode_source(self) -> str:
-        lines = ["def encode_fast(values):", "    get = values.get"]
+        lines = ["def encode_fast(values):", "    get = values.get", "    try:"]
         args = []
         for i, f in enumerate(self.fields):
             bits = f.get("bits", ())
+            if f["type"] in _FLOAT_TYPES:
+                # Not finite (NaN compares False) or beyond the type: one PdoValueError.
+                limit = _FLOAT_MAX[f["type"]]
+                lines.append(f"        f{i} = get({f['name']!r}, 0)")
+                lines.append(f"        if not -{limit!r} <= f{i} <= {limit!r}:")
+                lines.append(f"            _check_floats({{{f['name']!r}: f{i}}})")
+                args.append(f"f{i}")
+                continue
             if not bits:
                 args.append(f"get({f['name']!r}, 0)")
                 continue
             keys = ", ".join(repr(b["name"]) for b in bits)
-            lines.append(f"    w{i} = get({f['name']!r}, 0)")
-            lines.append(f"    if any(k in values for k in ({keys},)):")
-            lines.append(f"        w{i} = 0")
+            lines.append(f"        w{i} = get({f['name']!r}, 0)")
+            lines.append(f"        if any(k in values for k in ({keys},)):")
+            lines.append(f"            w{i} = 0")
             for b in bits:
                 mask = (1 << b["width"]) - 1
-                lines.append(f"        b = int(get({b['name']!r}, 0))")
-                lines.append(f"        if b & ~{mask}:")
-                lines.append(f"            _bits_error({b['name']!r}, values[{b['name']!r}], {b['width']})")
-                lines.append(f"        w{i} |= b << {b['shift']}" if b["shift"] else f"        w{i} |= b")
+                lines.append(f"            b = _bit_value({b['name']!r}, get({b['name']!r}, 0), {b['width']})")
+                lines.append(f"            w{i} |= b << {b['shift']}" if b["shift"] else f"            w{i} |= b")
             args.append(f"w{i}")
-        lines.append("    try:")
         lines.append(f"        return _pack({', '.join(args)})")
-        lines.append("    except (_struct_error, TypeError, OverflowError) as exc:")
+        lines.append("    except _PdoValueError:")
+        lines.append("        raise")
+        lines.append("    except (_struct_error, TypeError, OverflowError, ValueError) as exc:")
         lines.append(f"        raise _value_error({{n: get(n, 0) for n in {self.words!r}}}, exc) from None")
         return "\n".join(lines) + "\n"
 
     def _len_error(self, data) -> None:
         raise PdoLengthError(self.device, self.direction, self.size, len(data))
+
+    def _bit_value(self, name: str, value, width: int) -> int:
+        """A sub-field's value as an int that fits `width` bits, or one PdoValueError."""
+        try:
+            b = int(value)
+        except (TypeError, ValueError, OverflowError):
+            raise PdoValueError(f"{self.device} {self.direction}: {name}={value!r} is not an integer") from None
+        if b & ~((1 << width) - 1):
+            self._bits_error(name, value, width)
+        return b
 
     def _bits_error(self, name: str, value, width: int) -> None:
         raise PdoValueError(f"{self.device} {self.direction}: {name}={value!r} does not fit {width} bit(s)")
@@ -188,9 +228,7 @@ class Codec:
         built: dict[str, int] = {}
         for word, _pos, name, shift, mask, _is_bool in self._bits:
             if name in values:
-                v = int(values[name])
-                if v & ~mask:
-                    self._bits_error(name, values[name], mask.bit_length())
+                v = self._bit_value(name, values[name], mask.bit_length())
                 built[word] = built.get(word, 0) | (v << shift)
         words.update(built)
         return words
@@ -199,7 +237,7 @@ class Codec:
         for f in self.fields:
             try:
                 struct.pack("<" + _STRUCT_CHAR[f["type"]], words[f["name"]])
-            except (struct.error, TypeError, OverflowError):
+            except (struct.error, TypeError, OverflowError, ValueError):
                 return PdoValueError(f"{self.device} {self.direction}: {f['name']}={words[f['name']]!r} "
                                      f"does not fit {f['type']}")
         return PdoValueError(f"{self.device} {self.direction}: {exc}")
