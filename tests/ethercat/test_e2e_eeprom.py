@@ -57,3 +57,18 @@ def test_cli_eeprom_write_then_verify_with_generated_image(emulator, tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "segment matches esi/slaves.yaml" in r.stdout
     assert "inputs 20 B, outputs 14 B" in r.stdout and "inputs 54 B, outputs 2 B" in r.stdout
+
+
+def test_cli_short_image_with_force_is_never_verify_ok(emulator, tmp_path):
+    exp = expected_segment()[0]
+    image = sii.default_image_path(exp)
+    if not image.exists():
+        pytest.skip(f"{image} not generated yet (cranecat gen)")
+    short = tmp_path / "short.bin"
+    short.write_bytes(image.read_bytes()[:2048])
+    for action in ("write", "verify"):
+        r = _cli_in_namespace(emulator, "eeprom", action, "--force", "--iface", emulator.iface, "--slave", "1",
+                              str(short), "--quiet")
+        assert r.returncode == 0, r.stderr
+        assert "verify ok" not in r.stdout
+        assert "partial: the first 2048 of 4096 bytes are identical; the rest was not checked" in r.stdout

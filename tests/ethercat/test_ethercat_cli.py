@@ -19,7 +19,7 @@ def test_every_command_has_help(command, capsys):
 def test_eeprom_write_refuses_foreign_identity_without_force(capsys):
     code = cranecat(["eeprom", "write", "--iface", "nonexistent0", "--slave", "2", str(REFERENCE / "INPUT_SLAVE.bin")])
     err = capsys.readouterr().err
-    assert code == 1
+    assert code == 2
     assert "refusing to write this image" in err
     assert "image product code 0xDEADBEEF, YAML expects 0x0CC00001" in err
     assert "Traceback" not in err

@@ -29,11 +29,16 @@ def register(subparsers, summary: str) -> None:
                        help="slave position, 1 = first after the master (SOEM numbering)")
         a.add_argument("--quiet", action="store_true", help="no progress bar")
         if action == "read":
-            a.add_argument("--bytes", type=int, default=4096, dest="nbytes", help="bytes to read (default 4096)")
+            a.add_argument("--bytes", type=int, default=None, dest="nbytes",
+                           help="bytes to read: even, at most the EEPROM's size (default: all of it)")
         if action == "write":
             a.add_argument("--force", action="store_true",
-                           help="write an image whose identity differs from the YAML")
+                           help="write an image whose identity differs from the YAML, or one shorter "
+                                "than the EEPROM")
             a.add_argument("--full", action="store_true", help="write every word, not only those that differ")
+        if action == "verify":
+            a.add_argument("--force", action="store_true",
+                           help="compare an image shorter than the EEPROM (only its bytes; never 'verify ok')")
         a.set_defaults(func=run)
 
 
@@ -62,34 +67,112 @@ def _expected_for(position: int):
     return None
 
 
+def device_eeprom_bytes(image: bytes | None = None) -> int:
+    """Size of the slave's EEPROM: the YAML's `eeprom_bytes` (every cranecat device), else the
+    size word of the image's SII header when it is plausible, else 4 KiB (LAN9252 boards)."""
+    from cranecat.ethercat import eeprom as sii
+
+    try:
+        from cranecat import REPO_ROOT
+        from cranecat.esi.spec import load_segment
+
+        return int(load_segment(REPO_ROOT / "esi" / "slaves.yaml").eeprom_bytes)
+    except Exception:  # no YAML beside an installed package: fall back to the image / default
+        pass
+    if image is not None and len(image) >= 0x80:
+        size = (int.from_bytes(image[0x7C:0x7E], "little") + 1) * 128
+        if 128 <= size <= 65536:
+            return size
+    return sii.SII_BYTES
+
+
+def check_image_size(image: bytes, eeprom_bytes: int, action: str, force: bool) -> list[str]:
+    """Refusals (CliError) and warnings for an image of this size, before any bus traffic."""
+    from cranecat.esi import sii as layout
+
+    n = len(image)
+    if n < layout.CATEGORIES_START + 2:
+        raise CliError(f"image of {n} bytes is shorter than the SII header ({layout.CATEGORIES_START + 2} bytes)", 2)
+    if n % 2:
+        raise CliError(f"image of {n} bytes: the EEPROM holds 16-bit words, the size must be even", 2)
+    if n > eeprom_bytes:
+        raise CliError(f"image of {n} bytes does not fit the slave's EEPROM of {eeprom_bytes} bytes", 2)
+    if n < eeprom_bytes:
+        what = f"image of {n} bytes is shorter than the EEPROM ({eeprom_bytes} bytes)"
+        if not force:
+            hint = "--force writes it anyway" if action == "write" else "--force compares only its bytes"
+            raise CliError(f"{what}: the rest would be left unchecked ({hint})", 2)
+        return [f"{what}: bytes {n}..{eeprom_bytes - 1} are not {'written or ' if action == 'write' else ''}checked"]
+    return []
+
+
+def _check_output_path(path: Path) -> None:
+    if path.is_dir():
+        raise CliError(f"{path} is a directory; give the image file to write", 2)
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise CliError(f"cannot save to {path}: directory {parent} does not exist", 1)
+
+
+def _save(path: Path, data: bytes) -> None:
+    """Atomically: a temporary file beside the target, renamed when complete."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        tmp.write_bytes(data)
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise CliError(f"cannot save to {path}: {exc.strerror}", 1) from None
+
+
 def run(args: argparse.Namespace) -> int:
     from cranecat.ethercat import EtherCatError
     from cranecat.ethercat import eeprom as sii
     from cranecat.ethercat.pysoem_bus import PysoemBus
 
+    if args.slave < 1:
+        raise CliError(f"--slave {args.slave}: positions count from 1", 2)
     position = args.slave - 1
     expected = _expected_for(position)
     image = None
+    partial: list[str] = []
     if args.action in ("write", "verify"):
         path = args.file
         if path is None:
             if expected is None:
                 raise CliError(f"slave {args.slave} is not in esi/slaves.yaml; give an image FILE", 2)
             path = sii.default_image_path(expected)
+        if path.is_dir():
+            raise CliError(f"{path} is a directory, not an image", 2)
         try:
             image = path.read_bytes()
         except OSError as exc:
-            raise CliError(f"cannot read image {path}: {exc.strerror}", 2) from None
-        ident = sii.image_identity(image)
+            raise CliError(f"cannot read image {path}: {exc.strerror}", 1 if path.exists() else 2) from None
+        eeprom_bytes = device_eeprom_bytes(image)
+        partial = check_image_size(image, eeprom_bytes, args.action, getattr(args, "force", False))
+        try:
+            ident = sii.image_identity(image)
+        except EtherCatError as exc:
+            raise CliError(f"image {path}: {exc}", 2) from None
         print(f"image {path}: {ident.describe()}")
         if args.action == "write":
-            problems = (sii.image_problems(image, expected) if expected is not None
+            problems = (sii.image_problems(image, expected, eeprom_bytes) if expected is not None
                         else [f"slave {args.slave} is not in esi/slaves.yaml"])
-            if problems and not getattr(args, "force", False):
-                raise CliError("refusing to write this image (use --force to write it anyway):\n  "
-                               + "\n  ".join(problems), 1)
+            if problems and not args.force:
+                raise CliError("refusing to write this image (--force writes it anyway): " + "; ".join(problems), 2)
             for line in problems:
                 print(f"warning (--force): {line}")
+        for line in partial:
+            print(f"warning (--force): {line}")
+    else:
+        eeprom_bytes = device_eeprom_bytes()
+        if args.nbytes is None:
+            args.nbytes = eeprom_bytes
+        if not 2 <= args.nbytes <= eeprom_bytes or args.nbytes % 2:
+            raise CliError(f"--bytes {args.nbytes}: give an even count from 2 to the EEPROM's "
+                           f"{eeprom_bytes} bytes", 2)
+        if args.file:
+            _check_output_path(args.file)
 
     bus = PysoemBus(args.iface)
     try:
@@ -102,13 +185,16 @@ def run(args: argparse.Namespace) -> int:
         show = not args.quiet
         if args.action == "read":
             data = sii.read_sii(slave, args.nbytes, _ProgressBar("read", show))
-            print(sii.image_identity(data).describe())
+            try:
+                print(sii.image_identity(data).describe())
+            except EtherCatError as exc:
+                print(f"no SII identity in the first {len(data)} bytes ({exc})")
             if args.file:
-                args.file.write_bytes(data)
+                _save(args.file, data)
                 print(f"saved {len(data)} bytes to {args.file}")
             return 0
         if args.action == "write":
-            current = None if getattr(args, "full", False) else sii.read_sii(slave, len(image), _ProgressBar("compare", show))
+            current = None if args.full else sii.read_sii(slave, len(image), _ProgressBar("compare", show))
             count = sii.write_sii(slave, image, _ProgressBar("write", show), current=current)
             print(f"wrote {count} word(s)")
         diffs = sii.verify_sii(slave, image, _ProgressBar("verify", show))
@@ -116,11 +202,14 @@ def run(args: argparse.Namespace) -> int:
             shown = ", ".join(f"0x{w:04X}" for w in diffs[:8]) + (" ..." if len(diffs) > 8 else "")
             print(f"verify FAILED: {len(diffs)} word(s) differ ({shown})")
             return 1
-        print(f"verify ok: {len(image)} bytes identical")
+        if partial:
+            print(f"partial: the first {len(image)} of {eeprom_bytes} bytes are identical; the rest was not checked")
+        else:
+            print(f"verify ok: {len(image)} bytes identical")
         if args.action == "write":
             print("power-cycle the slave (or re-scan) so the ESC and the master load the new SII")
         return 0
     except EtherCatError as exc:
-        raise CliError(str(exc), 1) from None
+        raise CliError(str(exc).replace("\n", " "), 1) from None
     finally:
         bus.close()
