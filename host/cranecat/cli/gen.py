@@ -17,7 +17,8 @@ With no options it reads esi/slaves.yaml and writes those default places. Files 
 contents are unchanged are left alone (reported as "unchanged").
 --out DIR writes all outputs flat into DIR instead. --check writes nothing and exits 1
 naming every stale or missing file (CI runs this). Bad input exits 2 with file:line
-and nothing is written.
+and nothing is written; the outputs are written all or none (temporary files, renamed
+once every one of them is complete).
 
 Examples:
   cranecat gen
@@ -73,13 +74,15 @@ def run(args) -> int:
         print(f"all {len(outputs)} generated files are up to date")
         return 0
 
+    changed = [o for o in outputs if not generate.is_current(o)]
+    try:
+        generate.write_all(changed)
+    except OSError as exc:
+        what = f"{exc.filename}: {exc.strerror}" if exc.filename else str(exc)
+        raise CliError(f"cannot write {what}; nothing was written", 1) from None
     for o in outputs:
-        if generate.is_current(o):
+        if o in changed:
+            print(f"wrote     {_show(o.path)} ({len(o.data)} bytes)")
+        else:
             print(f"unchanged {_show(o.path)}")
-            continue
-        try:
-            generate.write_atomic(o.path, o.data)
-        except OSError as exc:
-            raise CliError(f"cannot write {o.path}: {exc}", 2) from None
-        print(f"wrote     {_show(o.path)} ({len(o.data)} bytes)")
     return 0

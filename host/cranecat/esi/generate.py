@@ -85,3 +85,28 @@ def write_atomic(path: Path, data: bytes) -> None:
         except OSError:
             pass
         raise
+
+
+def write_all(outputs: list[Output]) -> None:
+    """Write every output, or none: each goes to a temporary file beside its target first,
+    and the targets are replaced only once all of them were written (a full disk, a target
+    that is a directory or a read-only directory leaves every old file in place)."""
+    staged: list[tuple[str, Path]] = []
+    try:
+        for o in outputs:
+            if o.path.is_dir():
+                raise IsADirectoryError(f"{o.path} is a directory")
+            o.path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{o.path.name}.", suffix=".tmp", dir=o.path.parent)
+            staged.append((tmp, o.path))
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(o.data)
+            os.chmod(tmp, 0o644)
+        for tmp, target in staged:
+            os.replace(tmp, target)
+    finally:
+        for tmp, _target in staged:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass   # already renamed

@@ -28,6 +28,11 @@ C_KEYWORDS = frozenset("""
 """.split())
 HEADER_BYTES = 14            # SII words 0..6 hold the ESC configuration (ConfigData)
 DIRECTION_KEYS = {"txpdo": "tx", "rxpdo": "rx"}
+MAX_NAME_BYTES = 255
+#: Process RAM of an ESC starts above its register area; sync managers live there.
+PROCESS_RAM_START = 0x1000
+#: SOEM keeps at most EC_MAXFMMU = 4 FMMUs per slave.
+MAX_FMMUS = 4
 PDO_INDEX_RANGE = {"rx": (0x1600, 0x17FF), "tx": (0x1A00, 0x1BFF)}
 
 
@@ -106,8 +111,16 @@ def _str(m: YMap, key: str, ctx: _Ctx, default: Any = ..., pattern: re.Pattern |
     value, c = m[key], ctx.child(m, key)
     if not isinstance(value, str):
         raise c.error(f"expected a string, got {_kind(value)}")
+    bad = next((ch for ch in value if (ch < " " and ch not in "\t\n\r") or "\ud800" <= ch <= "\udfff"
+                or ch in "\ufffe\uffff"), None)
+    if bad is not None:
+        raise c.error(f"{value[:40]!r}: control character {bad!r} (no NUL or control characters: "
+                      "the text goes into XML and C)")
     if pattern is not None and not pattern.match(value):
         raise c.error(f"{value!r} is not {what}")
+    if pattern is not None and len(value.encode()) > MAX_NAME_BYTES:
+        raise c.error(f"{value[:40]!r}...: {len(value.encode())} bytes; a name may have at most "
+                      f"{MAX_NAME_BYTES} (an SII string's limit)")
     return value
 
 
@@ -183,7 +196,23 @@ def load_segment(path: str | Path) -> Segment:
         max_pdo_bytes=max_pdo,
     )
     _check_generated_names(segment, dev_list, dev_ctx)
+    _check_images(segment, seg, seg_ctx, dev_list, dev_ctx)
     return segment
+
+
+def _check_images(segment: Segment, seg: YMap, seg_ctx: _Ctx, dev_list: YSeq, dev_ctx: _Ctx) -> None:
+    """Build every SII image once, so that what only the encoder knows (the image fits the
+    EEPROM, every string fits the Strings category) is reported at its YAML line."""
+    from cranecat.esi.sii import SiiError, encode
+
+    for i, dev in enumerate(segment.devices):
+        try:
+            encode(segment, dev)
+        except SiiError as exc:
+            if "EEPROM holds" in str(exc):
+                where = seg_ctx.child(seg, "eeprom_bytes") if "eeprom_bytes" in seg else seg_ctx
+                raise where.error(f"{exc}; raise eeprom_bytes") from None
+            raise dev_ctx.child(dev_list, i).error(str(exc)) from None
 
 
 def _check_unique_devices(devices, dev_list, ctx, vendor_id, allow_dup) -> None:
@@ -279,6 +308,7 @@ def _sync_managers(sm_list: YSeq, ctx: _Ctx, pdos: dict[str, Pdo]) -> tuple[Sync
             control=_int(sm, "control", c, 0, 0xFF),
             enable=bool(_int(sm, "enable", c, 0, 1, 1)),
         ))
+    _check_sm_placement(sms, sm_list, ctx)
     for direction, pdo in pdos.items():
         if pdo.sm >= len(sms):
             raise ctx.error(f"{direction}pdo uses sync manager {pdo.sm}, which is not defined")
@@ -287,6 +317,32 @@ def _sync_managers(sm_list: YSeq, ctx: _Ctx, pdos: dict[str, Pdo]) -> tuple[Sync
             raise ctx.child(sm_list, pdo.sm).error(
                 f"carries the {direction}pdo, so its type must be {want!r}, not {sms[pdo.sm].kind!r}")
     return tuple(sms)
+
+
+def _sm_footprint(sm: SyncManager) -> int:
+    """Bytes of process RAM an SM occupies: a 3-buffer SM (control mode bits 00) takes three
+    times its length, a mailbox one buffer."""
+    return sm.length * (1 if sm.control & 0x02 else 3)
+
+
+def _check_sm_placement(sms, sm_list: YSeq, ctx: _Ctx) -> None:
+    """Every SM in process RAM (not the register area), inside 0xFFFF, none overlapping."""
+    placed = []
+    for i, sm in enumerate(sms):
+        if not sm.length:
+            continue
+        c = ctx.child(sm_list, i)
+        end = sm.start + _sm_footprint(sm) - 1
+        if sm.start < PROCESS_RAM_START:
+            raise c.error(f"start 0x{sm.start:04X} is in the ESC register area (process RAM starts at "
+                          f"0x{PROCESS_RAM_START:04X})")
+        if end > 0xFFFF:
+            raise c.error(f"0x{sm.start:04X}..0x{end:X} runs past 0xFFFF")
+        for other, o_start, o_end in placed:
+            if sm.start <= o_end and o_start <= end:
+                raise c.error(f"0x{sm.start:04X}..0x{end:04X} overlaps sync manager {other} "
+                              f"(0x{o_start:04X}..0x{o_end:04X}; a 3-buffer SM takes 3 x its length)")
+        placed.append((sm.index, sm.start, end))
 
 
 def _check_pdo_fits(pdo: Pdo, sms, ctx: _Ctx, max_pdo: int) -> None:
@@ -306,6 +362,14 @@ def _fmmu(m: YMap, ctx: _Ctx, sms) -> tuple[str, ...]:
     for i, usage in enumerate(items):
         if usage not in FMMU_USAGE:
             raise c.child(items, i).error(f"unknown FMMU usage {usage!r} (known: {', '.join(FMMU_USAGE)})")
+    if len(items) > MAX_FMMUS:
+        raise c.error(f"{len(items)} FMMUs; SOEM configures at most {MAX_FMMUS} per slave")
+    for usage, kind in (("Outputs", "outputs"), ("Inputs", "inputs")):
+        need = sum(1 for sm in sms if sm.kind == kind and sm.length)
+        have = items.count(usage)
+        if have != need:
+            raise c.error(f"{have} {usage} FMMU(s) for {need} {kind} sync manager(s) with data: "
+                          "each process-data SM needs exactly one")
     return tuple(items)
 
 

@@ -7,6 +7,7 @@ keep the last one).
 """
 from __future__ import annotations
 
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -78,13 +79,35 @@ _LineLoader.add_constructor("tag:yaml.org,2002:map", _LineLoader.construct_yaml_
 _LineLoader.add_constructor("tag:yaml.org,2002:seq", _LineLoader.construct_yaml_seq)
 
 
+MAX_DEPTH = 64   # the contract nests 6 deep; the loader's recursion would fail near 1000
+
+
+def _check_depth(text: str, path: Path) -> None:
+    """Refuse absurd nesting before the (recursive) constructor sees it: the event parser
+    is iterative, so this costs no stack and knows the line."""
+    depth = 0
+    try:
+        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    raise SpecError(f"nested deeper than {MAX_DEPTH} levels", path, event.start_mark.line + 1)
+            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                depth -= 1
+    except yaml.YAMLError:
+        return  # syntax errors are reported by the loader, with their line
+
+
 def load_yaml(path: str | Path) -> Any:
     """Parse `path`; syntax errors and unreadable files become SpecError."""
     path = Path(path)
     try:
+        if not stat.S_ISREG(path.stat().st_mode):
+            raise SpecError("not a regular file (a FIFO, device or directory would block or fail)", path)
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise SpecError(f"cannot read: {exc}", path) from None
+    _check_depth(text, path)
     loader = _LineLoader(text)
     loader.name = str(path)
     try:
