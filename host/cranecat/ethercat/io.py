@@ -36,6 +36,7 @@ class Outage:
     duration_s: float        # first invalid cycle -> first valid one
     after_answer_s: float    # first returned frame -> first valid cycle (the recovery time)
     wkc_errors: int
+    end_s: float             # time.monotonic() of the first valid cycle
 
 
 class EtherCatIO:
@@ -132,7 +133,7 @@ class EtherCatIO:
             cycle, start, errors = self._outage_start
             answered_at = self._answered_at if self._answered_at is not None else now
             self.outages.append(Outage(cycle, self.stats.cycles - cycle, now - start, now - answered_at,
-                                       self.stats.wkc_errors - errors))
+                                       self.stats.wkc_errors - errors, now))
             self._outage_start = None
 
 
