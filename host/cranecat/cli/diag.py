@@ -43,8 +43,10 @@ def _check_args(args) -> None:
         raise CliError(f"--baud must be positive, not {args.baud}")
     if args.rate is not None and not 0 <= args.rate <= 50:
         raise CliError(f"--rate must be 0..50 Hz, not {args.rate}")
-    if args.timeout <= 0:
+    if not args.timeout > 0:    # also refuses nan
         raise CliError("--timeout must be positive")
+    if args.duration is not None and not args.duration > 0:
+        raise CliError("--duration must be positive")
 
 
 def _make_session(args):
@@ -83,13 +85,13 @@ def _make_session(args):
     return session
 
 
-def _no_data_error(session, what: str) -> CliError:
+def _no_data_error(session, what: str, deadline: float | None = None) -> CliError:
     m = session.monitor
     if m.seed_firmware:
         return CliError("the port carries the seed firmware's unframed output (9600 baud), "
                         "not the cranecat diag protocol: flash the cranecat firmware", 1)
-    if m.baud_suspect and not session.probe_done:
-        found = session.probe()
+    if m.baud_suspect and not session.probe_done and (deadline is None or session.clock() < deadline):
+        found = session.probe(deadline=deadline)
         if found is not None:
             baud, kind = found
             if kind == "seed":
@@ -104,10 +106,22 @@ def _no_data_error(session, what: str) -> CliError:
     return CliError(f"no {what} within the timeout ({m.counters.bytes} bytes received)", 1)
 
 
+def _wait(args, session, predicate) -> tuple[bool, float]:
+    """Wait within --timeout; garbage bytes (a wrong baud rate) end the wait at half of it,
+    so that the baud probe fits in the rest: --timeout bounds everything."""
+    start = session.clock()
+    deadline = start + args.timeout
+    give_up = None
+    if not args.no_probe:
+        def give_up(m):
+            return m.baud_suspect and session.clock() - start >= args.timeout / 2
+    return session.wait_for(predicate, args.timeout, give_up), deadline
+
+
 def _identify(args, session) -> int:
-    ok = session.wait_for(lambda m: bool(m.identity), args.timeout)
+    ok, deadline = _wait(args, session, lambda m: bool(m.identity))
     if not ok:
-        raise _no_data_error(session, "ID line")
+        raise _no_data_error(session, "ID line", deadline if not args.no_probe else session.clock())
     ident = session.monitor.identity
     if args.json:
         print(json.dumps({"port": session.link.device, "identity": ident,
@@ -123,10 +137,9 @@ def _identify(args, session) -> int:
 def _once(args, session) -> int:
     # A full snapshot: VAL, STA and ID lines; whatever else came meanwhile is included. If
     # only VAL lines come (e.g. an older firmware), the snapshot is printed at the timeout.
-    ok = session.wait_for(lambda m: bool(m.values) and bool(m.stats) and bool(m.identity),
-                          args.timeout)
+    ok, deadline = _wait(args, session, lambda m: bool(m.values) and bool(m.stats) and bool(m.identity))
     if not ok and not session.monitor.values:
-        raise _no_data_error(session, "VAL line")
+        raise _no_data_error(session, "VAL line", deadline if not args.no_probe else session.clock())
     snap = session.monitor.snapshot()
     snap["port"] = session.link.device
     if args.json:
@@ -167,7 +180,8 @@ def _live(args, session) -> int:
                 if (not args.no_probe and not session.probe_done and m.baud_suspect
                         and now - start > 2.0):
                     live.update(render(m, "probing baud rates ...", False))
-                    session.probe()
+                    session.probe(deadline=None if args.duration is None else start + args.duration)
+                    now = time.monotonic()
                 if now - last >= 0.2:
                     last = now
                     live.update(render(m, link_text(), session.link.state == "connected", now))

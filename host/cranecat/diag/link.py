@@ -182,16 +182,24 @@ class SerialLink:
 
 
 def probe_baud(open_at: Callable[[int], object], bauds: Iterable[int] = PROBE_BAUDS,
-               listen_s: float = 1.5, clock: Callable[[], float] = time.monotonic
-               ) -> tuple[int, str] | None:
+               listen_s: float = 1.5, clock: Callable[[], float] = time.monotonic,
+               deadline: float | None = None) -> tuple[int, str] | None:
     """Find the baud rate at which the port makes sense.
 
     open_at(baud) returns an open port (read/write/close). At each rate the probe asks
     for identity and listens. Returns (baud, "diag") for valid diag lines, (baud, "seed")
-    for the seed sketches' output, None when nothing fits.
+    for the seed sketches' output, None when nothing fits. With a `deadline` (clock time)
+    the probe ends by then: the time left is shared by the rates still to try.
     """
     seed: tuple[int, str] | None = None
-    for baud in bauds:
+    bauds = list(bauds)
+    for i, baud in enumerate(bauds):
+        listen = listen_s
+        if deadline is not None:
+            left = deadline - clock()
+            if left <= 0:
+                break
+            listen = min(listen_s, left / (len(bauds) - i))
         try:
             port = open_at(baud)
         except (serial.SerialException, OSError, ValueError):
@@ -202,7 +210,7 @@ def probe_baud(open_at: Callable[[int], object], bauds: Iterable[int] = PROBE_BA
                 port.write(format_request("ID", with_checksum=True))
             except (serial.SerialException, OSError):
                 pass
-            end = clock() + listen_s
+            end = clock() + listen
             while clock() < end:
                 try:
                     data = port.read(256)

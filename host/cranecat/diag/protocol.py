@@ -81,10 +81,11 @@ def parse_line(raw: bytes) -> Line:
     if star < 0 or len(line) - star != 3:
         raise LineError("truncated", "no '*HH' checksum at the end")
     body = line[1:star]
-    try:
-        want = int(line[star + 1:].decode("ascii"), 16)
-    except (UnicodeDecodeError, ValueError):
-        raise LineError("bad_checksum", "checksum is not two hex digits") from None
+    digits = line[star + 1:]
+    if any(d not in b"0123456789ABCDEF" for d in digits):
+        # The protocol fixes two upper-case digits (as NMEA 0183): 'ab' is not a checksum.
+        raise LineError("bad_checksum", "checksum is not two upper-case hex digits")
+    want = int(digits.decode("ascii"), 16)
     if checksum(body) != want:
         raise LineError("bad_checksum", f"checksum {want:02X}, computed {checksum(body):02X}")
     try:

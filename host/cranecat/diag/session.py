@@ -61,16 +61,23 @@ class DiagSession:
             return 0
         return len(self.monitor.feed(data, self.clock()))
 
-    def wait_for(self, predicate: Callable[[Monitor], bool], timeout: float) -> bool:
+    def wait_for(self, predicate: Callable[[Monitor], bool], timeout: float,
+                 give_up: Callable[[Monitor], bool] | None = None) -> bool:
+        """Pump until `predicate` holds or `timeout` passes (or `give_up` says waiting is
+        pointless, e.g. to leave time for a baud probe)."""
         end = self.clock() + timeout
         while self.clock() < end:
             self.pump()
             if predicate(self.monitor):
                 return True
+            if give_up is not None and give_up(self.monitor):
+                break
         return predicate(self.monitor)
 
-    def probe(self, bauds=PROBE_BAUDS, listen_s: float = 1.5) -> tuple[int, str] | None:
-        """Wrong-baud probe on the current device (closes and later reopens the link)."""
+    def probe(self, bauds=PROBE_BAUDS, listen_s: float = 1.5,
+              deadline: float | None = None) -> tuple[int, str] | None:
+        """Wrong-baud probe on the current device (closes and later reopens the link);
+        finished by `deadline` (session clock) when given."""
         self.probe_done = True
         dev = self.link.device
         if dev is None:
@@ -78,7 +85,7 @@ class DiagSession:
         self.link.disconnect("probing baud rates")
         others = [b for b in bauds if b != self.link.baud] + [self.link.baud]
         self.probed = probe_baud(lambda b: open_port(dev, b, timeout=0.1), others, listen_s,
-                                 clock=self.clock)
+                                 clock=self.clock, deadline=deadline)
         if self.probed is not None:
             baud, kind = self.probed
             what = "cranecat diag lines" if kind == "diag" else "seed firmware output"
