@@ -113,3 +113,39 @@ def test_with_a_slave_known_down_the_others_are_valid_from_their_share_on():
     assert bus._valid_inputs(3) == {"output_slave": b"\x01" * 20, "input_slave": None}
     assert bus._valid_inputs(6) == {"output_slave": b"\x01" * 20, "input_slave": None}  # SAFEOP+ERROR still counts
     assert bus._valid_inputs(2) == {"output_slave": None, "input_slave": None}
+
+
+def test_servo_commands_are_clamped_to_the_yaml_limits_before_encoding():
+    from cranecat.pdo import clamp_servo_record, servo_limits
+
+    limits = {name: (lo, hi, neutral) for name, lo, hi, neutral in servo_limits()}
+    rec = clamp_servo_record({"heartbeat": 9, "servo_slew": 0, "servo_jib": 249, "servo_rotator": 451,
+                              "servo_boom": 65535, "servo_claw": float("nan"), "servo_telescope": 300.6})
+    assert rec == {"heartbeat": 9, "servo_slew": 0, "servo_jib": limits["servo_jib"][0],
+                   "servo_rotator": limits["servo_rotator"][1], "servo_boom": limits["servo_boom"][1],
+                   "servo_claw": limits["servo_claw"][2], "servo_telescope": 301}
+    bus = FakeBus([6])
+    io = EtherCatIO(bus, pace=False)
+    io.exchange({"output_slave": {"servo_boom": 65535, "servo_jib": -4}, "input_slave": {}}, 0.0)
+    sent = codec("output_slave", "rx").decode(bus.sent[0]["output_slave"])
+    assert sent["servo_boom"] == limits["servo_boom"][1] and sent["servo_jib"] == limits["servo_jib"][0]
+
+
+def test_outputs_go_neutral_from_the_second_cycle_without_valid_inputs():
+    from cranecat.pdo import servo_limits
+
+    neutral = {name: n for name, lo, hi, n in servo_limits()}
+    bus = FakeBus([6, 3, 3, 3, 6, 6])
+    io = EtherCatIO(bus, pace=False)
+    command = {name: hi for name, lo, hi, n in servo_limits()}
+    for _ in range(6):
+        io.exchange({"output_slave": command, "input_slave": {}}, 0.0)
+    rx = codec("output_slave", "rx")
+    sent = [rx.decode(s["output_slave"]) for s in bus.sent]
+    is_neutral = [all(s[k] == neutral[k] for k in neutral) for s in sent]
+    # cycle 1 ok; 2 lost (the controller may ride through one); 3 still commanded (1 invalid
+    # before it), 4 and 5 neutral (2 and 3 invalid before them); 6 commanded again.
+    assert is_neutral == [False, False, False, True, True, False]
+    beats = [s["heartbeat"] for s in sent]
+    assert beats == sorted(beats) and len(set(beats)) == 6      # the heartbeat keeps counting
+    assert [(o.cycles, o.wkc_errors) for o in io.outages] == [(3, 3)]

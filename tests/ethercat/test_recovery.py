@@ -117,3 +117,65 @@ def test_retries_are_rate_limited():
     t[0] = 0.021
     sup.check()
     assert b.recovers == 2
+
+
+def test_init_slave_is_found_at_its_position_before_reconfig():
+    # A broadcast state read says INIT for a slave that restarted without its station address:
+    # recover() (position check / re-addressing) comes first, then reconfig().
+    b = FakeSlave("B", AlState.INIT)
+    b.recover_result = 1
+    m = FakeMaster(FakeSlave("A"), b)
+    sup = supervisor(m)
+    assert [e.what for e in sup.check()] == ["dropped", "reconfigured"]
+    assert (b.recovers, b.reconfigs) == (1, 1)
+
+
+def test_init_slave_that_is_not_at_its_position_is_lost_not_reconfigured():
+    b = FakeSlave("B", AlState.INIT)
+    b.recover_result = 0
+    m = FakeMaster(FakeSlave("A"), b)
+    sup = supervisor(m)
+    assert [e.what for e in sup.check()] == ["dropped", "not-found", "lost"]
+    assert b.reconfigs == 0 and sup.lost == {1}
+
+
+def test_implausible_state_is_reported_and_not_acted_on():
+    b = FakeSlave("B", 0x0B | 0x10)       # no AL state: a reply that belonged to another request
+    m = FakeMaster(FakeSlave("A"), b)
+    sup = supervisor(m)
+    assert [e.what for e in sup.check()] == ["implausible"]
+    assert b.written == [] and b.reconfigs == 0 and b.recovers == 0 and sup.down == {1}
+    b.next_read = AlState.OP
+    assert [e.what for e in sup.check()] == ["op"]
+
+
+def test_silent_segment_gets_no_writes_and_counts_from_the_second_lost_frame():
+    a, b = FakeSlave("A"), FakeSlave("B")
+    m = FakeMaster(a, b)
+    sup = supervisor(m)
+    assert sup.segment_silent() == [] and sup.down == set()      # one lost frame: ride through
+    sup.frame_returned()
+    assert not sup.silent
+    assert sup.segment_silent() == []
+    assert [e.what for e in sup.segment_silent()] == ["silent"]
+    assert sup.down == {0, 1} and sup.declared_silent
+    assert sup.segment_silent() == [] and m.reads == 0          # nothing read or written meanwhile
+    sup.frame_returned()
+    assert sup.silent                                           # until the states are read
+    assert [e.what for e in sup.check()] == ["answers", "op", "op"]
+    assert not sup.silent and sup.down == set()
+
+
+def test_recovery_work_per_check_stops_at_the_budget():
+    t = [0.0]
+
+    def clock():
+        t[0] += 0.004                   # every action costs 4 ms
+        return t[0]
+
+    slaves = [FakeSlave(n, AlState.SAFEOP) for n in "ABC"]
+    m = FakeMaster(*slaves)
+    sup = SlaveSupervisor(m, ["A", "B", "C"], retry_interval_s=0.0, clock=clock, budget_s=0.005)
+    whats = [e.what for e in sup.check()]
+    assert whats.count("request-op") == 2      # the first always runs; the second starts within budget
+    assert whats.count("dropped") == 3
