@@ -101,6 +101,7 @@ class EtherCatIO:
     def exchange(self, outputs: Mapping[str, Mapping | None], now_s: float) -> dict[str, dict | None]:
         late = self._ticker.wait() if self._ticker else 0.0
         result = self.bus.exchange(self._encode(outputs))
+        replied_at = time.monotonic()   # before any recovery work of this cycle
         self.stats.record(result.wkc, result.expected_wkc, result.rtt_s, late)
         periodic = self.stats.cycles % self._check_every == 0
         if not result.ok or periodic or self.bus.degraded or getattr(self.bus, "silent", False):
@@ -113,10 +114,10 @@ class EtherCatIO:
             key: (self._tx[key].decode_fast(data) if data is not None else None)
             for key, data in result.inputs.items()
         }
-        self._track_outage(all(v is not None for v in decoded.values()), result.wkc >= 0, result.ok)
+        self._track_outage(all(v is not None for v in decoded.values()), result.wkc >= 0, result.ok, replied_at)
         return decoded
 
-    def _track_outage(self, valid: bool, answered: bool, ok: bool) -> None:
+    def _track_outage(self, valid: bool, answered: bool, ok: bool, replied_at: float) -> None:
         now = time.monotonic()
         if not valid:
             self._invalid_streak += 1
@@ -126,7 +127,7 @@ class EtherCatIO:
             if not answered:
                 self._answered_at = None   # silent again: the answer that counts comes later
             elif self._answered_at is None:
-                self._answered_at = now
+                self._answered_at = replied_at
             return
         self._invalid_streak = 0
         if self._outage_start is not None and not self.bus.degraded:

@@ -131,7 +131,14 @@ class PysoemBus(Bus):
         if self.options.check_identity:
             check_identities(expected, found)
         master = self.master
-        self.map_pdos()
+        try:
+            self.map_pdos()
+        except Exception as exc:
+            if not type(exc).__module__.startswith("pysoem"):
+                raise
+            # e.g. WkcError: a frame lost while SOEM configures; one line, not a traceback.
+            raise StateError(f"configuring the slaves on {self.iface} failed: {type(exc).__name__} "
+                             f"{getattr(exc, 'message', '') or exc}".rstrip()) from exc
         if self.options.check_sizes:
             check_sizes(expected, self._found)
         self.wait_for_state(AlState.SAFEOP)
