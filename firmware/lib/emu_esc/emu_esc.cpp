@@ -12,8 +12,14 @@ const uint32_t kHwCfgReady = 1UL << 27;
 
 EmuEsc::EmuEsc(VirtualClock& clock) : clock_(clock) {
   memset(rdFifo_, 0, sizeof(rdFifo_));
-  memset(esc_, 0, sizeof(esc_));
+  memset(own_, 0, sizeof(own_));
   powerOn();
+}
+
+void EmuEsc::attachMemory(uint8_t* mem, uint32_t size) {
+  esc_ = mem;
+  size_ = size;
+  external_ = true;
 }
 
 void EmuEsc::powerOn() {
@@ -29,7 +35,9 @@ void EmuEsc::digitalReset() {
   rdBusy_ = wrBusy_ = false;
   rdCount_ = rdHead_ = 0;
   wrOffset_ = 0;
-  // The EtherCAT core restarts in INIT; the master has to bring it up again.
+  // The EtherCAT core restarts in INIT; the master has to bring it up again. An attached
+  // ESC memory belongs to its owner (the host emulator's ESC), which keeps the core state.
+  if (external_) return;
   esc_[0x130] = 0x01;
   esc_[0x131] = 0;
   esc_[0x134] = esc_[0x135] = 0;
@@ -50,7 +58,7 @@ void EmuEsc::setAlState(uint8_t state, bool error, uint16_t code) {
 }
 
 void EmuEsc::masterWriteOutputs(const void* data, uint16_t len, uint16_t addr) {
-  if ((uint32_t)addr + len > kEscSize) return;
+  if ((uint32_t)addr + len > size_) return;
   memcpy(esc_ + addr, data, len);
   lastOutputsUs_ = clock_.micros();  // a write to the SM0 area re-triggers the watchdog
   if (wdTimeUs_) esc_[0x440] = 1;
@@ -61,7 +69,7 @@ void EmuEsc::updateWatchdog() {
 }
 
 void EmuEsc::masterReadInputs(void* data, uint16_t len, uint16_t addr) const {
-  if ((uint32_t)addr + len > kEscSize) return;
+  if ((uint32_t)addr + len > size_) return;
   memcpy(data, esc_ + addr, len);
 }
 
@@ -131,7 +139,7 @@ void EmuEsc::writeRegister(uint16_t a, uint32_t v) {
     const uint16_t len = (uint16_t)(wrAddrLen_ >> 16);
     for (uint8_t i = 0; i < 4 && wrOffset_ < len; ++i, ++wrOffset_) {
       uint32_t at = (uint32_t)base + wrOffset_;
-      if (at < kEscSize) esc_[at] = (uint8_t)(v >> (8u * i));
+      if (at < size_) esc_[at] = (uint8_t)(v >> (8u * i));
     }
     if (wrOffset_ >= len) wrBusy_ = false;
     return;
@@ -150,7 +158,7 @@ void EmuEsc::writeRegister(uint16_t a, uint32_t v) {
       ++csrAccesses_;
       const uint16_t addr = (uint16_t)(v & 0xFFFFu);
       const uint8_t size = (uint8_t)((v >> 16) & 7u);
-      if ((size != 1 && size != 2 && size != 4) || (uint32_t)addr + size > kEscSize) {
+      if ((size != 1 && size != 2 && size != 4) || (uint32_t)addr + size > size_) {
         ++protocolErrors_;
         return;
       }
@@ -174,7 +182,7 @@ void EmuEsc::writeRegister(uint16_t a, uint32_t v) {
       } else if (v & 0x80000000UL) {
         const uint16_t base = (uint16_t)(rdAddrLen_ & 0xFFFFu);
         const uint16_t len = (uint16_t)(rdAddrLen_ >> 16);
-        if (len == 0 || len > 64 || (uint32_t)base + len > kEscSize) {
+        if (len == 0 || len > 64 || (uint32_t)base + len > size_) {
           ++protocolErrors_;
           return;
         }

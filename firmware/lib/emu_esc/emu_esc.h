@@ -46,6 +46,10 @@ class EmuEsc : public cc::SpiBus {
   void masterWriteOutputs(const void* data, uint16_t len, uint16_t addr = 0x1000);
   void masterReadInputs(void* data, uint16_t len, uint16_t addr = 0x1200) const;
   uint8_t* escMemory() { return esc_; }
+  // Use `mem` (size bytes, ESC addresses from 0) as the ESC's memory instead of the
+  // built-in 8 KB: the host emulator's EtherCAT side owns process RAM, AL status and the
+  // SM watchdog there, the PDI model only reads and writes them.
+  void attachMemory(uint8_t* mem, uint32_t size);
   void setMiso(Miso m) { miso_ = m; }
   void setResetDelayUs(uint32_t us) { resetDelayUs_ = us; }
   // Power-on: chip not ready until resetDelayUs after construction/powerOn().
@@ -94,7 +98,10 @@ class EmuEsc : public cc::SpiBus {
   uint32_t rdFifo_[16];
   uint8_t rdCount_ = 0, rdHead_ = 0;
   uint16_t wrOffset_ = 0;    // bytes written so far in the current PRAM write
-  uint8_t esc_[kEscSize];
+  uint8_t own_[kEscSize];
+  uint8_t* esc_ = own_;
+  uint32_t size_ = kEscSize;
+  bool external_ = false;
 
   uint32_t resets_ = 0, pramReads_ = 0, pramWrites_ = 0, csrAccesses_ = 0, protocolErrors_ = 0;
   uint32_t transactions_ = 0, spiBytes_ = 0;

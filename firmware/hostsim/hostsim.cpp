@@ -1,0 +1,272 @@
+// C ABI around the firmware's own application code, built for the host (one shared
+// library per input-slave tilt-filter build). The emulator (host/cranecat/emu) drives it
+// with ctypes: it sets the devices' physical inputs, runs the firmware loop on a virtual
+// clock up to a given time, and reads the PCA9685's LED registers back.
+//
+// Everything below the ABI is the firmware as on the boards: InputApp / OutputApp, the
+// drivers and the Lan9252 driver, talking to the emu_i2c device models and the emu_esc
+// LAN9252 PDI model. The PDI model either keeps its own ESC memory (`cranecat sim`: the
+// host plays an ideal master through ccs_master_*) or works on memory the caller owns
+// (the emulated EtherCAT segment: the Python ESC's memory, read and written by SOEM).
+#include <new>
+#include <stdint.h>
+#include <string.h>
+
+#include "cranecat_pdo.h"
+#include "emu_bus.h"
+#include "emu_devices.h"
+#include "emu_esc.h"
+#include "input_app.h"
+#include "lan9252.h"
+#include "nv_store.h"
+#include "output_app.h"
+#include "pca9685.h"
+#include "recovering_i2c_bus.h"
+#include "tilt_filter.h"
+#include "virtual_clock.h"
+#include "zero_store.h"
+
+#define CCS_API extern "C" __attribute__((visibility("default")))
+
+namespace {
+
+// Bumped whenever a signature below changes; the Python side refuses another value.
+const int kAbiVersion = 1;
+// CPU time of one loop iteration beyond the modelled bus traffic (as the native tests).
+const uint32_t kRestOfLoopUs = 50;
+
+class RamNv : public cc::NvStore {
+ public:
+  RamNv() { memset(mem, 0xFF, sizeof mem); }  // erased EEPROM
+  void read(uint16_t addr, uint8_t* data, uint16_t len) const override {
+    if ((uint32_t)addr + len <= sizeof mem) memcpy(data, mem + addr, len);
+  }
+  void write(uint16_t addr, const uint8_t* data, uint16_t len) override {
+    if ((uint32_t)addr + len <= sizeof mem) memcpy(mem + addr, data, len);
+  }
+  uint8_t mem[4096];
+};
+
+struct Slave {
+  explicit Slave(uint32_t timeoutUs)
+      : bus(clock, 400000u, timeoutUs), escDev(clock), esc(escDev, clock) {}
+  virtual ~Slave() {}
+  virtual void begin() = 0;
+  virtual void poll() = 0;
+
+  emu::VirtualClock clock{0};
+  emu::EmuBus bus;
+  emu::EmuEsc escDev;
+  cc::Lan9252 esc;
+  bool external = false;
+};
+
+// Mega 2560: TCA9548A 0x70 with AS5600 on channels 1..3, VL53L0X and MPU9250 upstream;
+// Wire at 400 kHz with a 600 us timeout (firmware/input_slave/main.cpp).
+struct InputSlave : Slave {
+  InputSlave() : Slave(600u) {
+    bus.attach(mux);
+    for (uint8_t i = 0; i < 3; ++i) bus.attach(enc[i], mux, (uint8_t)(i + 1));
+    bus.attach(tof);
+    bus.attach(imu);
+  }
+  ~InputSlave() override {
+    if (app) app->~InputApp();
+  }
+  void begin() override {
+    app = new (appStore) cc::InputApp(bus, esc, nv, clock, 0);
+    app->begin();
+  }
+  void poll() override { app->poll(); }
+
+  emu::EmuTca9548a mux;
+  emu::EmuAs5600 enc[3];
+  emu::EmuVl53l0x tof;
+  emu::EmuMpu9250 imu;
+  RamNv nv;
+  cc::InputApp* app = 0;
+  alignas(cc::InputApp) unsigned char appStore[sizeof(cc::InputApp)];
+};
+
+// Uno: PCA9685 0x40 behind a RecoveringI2cBus, TWI at 400 kHz with a 1 ms timeout
+// (firmware/output_slave/main.cpp).
+struct OutputSlave : Slave {
+  OutputSlave() : Slave(1000u), rbus(bus, clock), pca(rbus, clock), app(esc, pca, clock, 0) {
+    bus.attach(pcaDev);
+  }
+  void begin() override { app.begin(); }
+  void poll() override { app.poll(); }
+
+  emu::EmuPca9685 pcaDev;
+  cc::RecoveringI2cBus rbus;
+  cc::Pca9685 pca;
+  cc::OutputApp app;
+};
+
+InputSlave* asInput(Slave* s) { return static_cast<InputSlave*>(s); }
+OutputSlave* asOutput(Slave* s) { return static_cast<OutputSlave*>(s); }
+
+// Device numbers of ccs_set_fault: input slave 0..2 encoders, 3 ToF, 4 IMU, 5 mux;
+// output slave 0 = PCA9685.
+emu::Device* device(Slave* s, int kind, int which) {
+  if (kind == 0) {
+    InputSlave* in = asInput(s);
+    if (which >= 0 && which < 3) return &in->enc[which];
+    if (which == 3) return &in->tof;
+    if (which == 4) return &in->imu;
+    if (which == 5) return &in->mux;
+    return 0;
+  }
+  return which == 0 ? &asOutput(s)->pcaDev : 0;
+}
+
+struct Handle {
+  int kind;  // 0 input slave, 1 output slave
+  Slave* slave;
+};
+
+}  // namespace
+
+CCS_API int ccs_abi_version() { return kAbiVersion; }
+
+CCS_API const char* ccs_tilt_filter() { return CC_TILT_FILTER_NAME; }
+
+CCS_API uint32_t ccs_pdo_sizes(int kind) {
+  // rx (master -> slave) in the low half, tx in the high half
+  if (kind == 0)
+    return (uint32_t)sizeof(cc_input_slave_rx_t) | (uint32_t)sizeof(cc_input_slave_tx_t) << 16;
+  return (uint32_t)sizeof(cc_output_slave_rx_t) | (uint32_t)sizeof(cc_output_slave_tx_t) << 16;
+}
+
+CCS_API Handle* ccs_create(int kind) {
+  if (kind != 0 && kind != 1) return 0;
+  Handle* h = new (std::nothrow) Handle;
+  if (!h) return 0;
+  h->kind = kind;
+  h->slave = kind == 0 ? static_cast<Slave*>(new (std::nothrow) InputSlave)
+                       : static_cast<Slave*>(new (std::nothrow) OutputSlave);
+  if (!h->slave) {
+    delete h;
+    return 0;
+  }
+  return h;
+}
+
+CCS_API void ccs_destroy(Handle* h) {
+  if (!h) return;
+  delete h->slave;
+  delete h;
+}
+
+// The ESC memory SOEM sees (size bytes from ESC address 0); call before ccs_begin.
+CCS_API void ccs_attach_esc_memory(Handle* h, uint8_t* mem, uint32_t size) {
+  h->slave->escDev.attachMemory(mem, size);
+  h->slave->external = true;
+}
+
+// Encoder zero offsets persisted in the input slave's EEPROM (a calibrated crane), written
+// with the firmware's own ZeroStore; call before ccs_begin.
+CCS_API int ccs_store_zero(Handle* h, const int32_t* offsets) {
+  if (h->kind != 0) return 0;
+  InputSlave* in = asInput(h->slave);
+  cc::ZeroStore store(in->nv);
+  uint32_t t = 0;
+  store.beginSave(offsets, t);
+  for (int i = 0; i < 1000; ++i) {
+    t += cc::ZeroStore::kByteSpacingUs;
+    cc::ZeroStore::Save s = store.step(t);
+    if (s == cc::ZeroStore::Save::Ok) return 1;
+    if (s == cc::ZeroStore::Save::Failed) return 0;
+  }
+  return 0;
+}
+
+CCS_API void ccs_begin(Handle* h) { h->slave->begin(); }
+
+CCS_API uint64_t ccs_now_ns(Handle* h) { return h->slave->clock.nanos(); }
+
+// Run loop iterations until the virtual clock reaches t_ns; returns how many ran.
+CCS_API uint32_t ccs_run_until_ns(Handle* h, uint64_t t_ns) {
+  Slave* s = h->slave;
+  uint32_t n = 0;
+  while (s->clock.nanos() < t_ns) {
+    s->poll();
+    s->bus.idle(kRestOfLoopUs);
+    ++n;
+  }
+  return n;
+}
+
+// Time passes without the loop running (a hung MCU): devices still tick.
+CCS_API void ccs_stall_until_ns(Handle* h, uint64_t t_ns) {
+  Slave* s = h->slave;
+  if (s->clock.nanos() < t_ns) s->clock.advanceNs(t_ns - s->clock.nanos());
+  s->bus.tickDevices();
+}
+
+// ---- ideal master (own ESC memory only) -------------------------------------------------
+CCS_API void ccs_master_set_al(Handle* h, uint8_t state, uint32_t watchdog_us) {
+  h->slave->escDev.setAlState(state);
+  h->slave->escDev.setWatchdogTimeUs(watchdog_us);
+  h->slave->escDev.setWatchdogOk(true);
+}
+
+CCS_API void ccs_master_write_outputs(Handle* h, const uint8_t* data, uint16_t len) {
+  h->slave->escDev.masterWriteOutputs(data, len);
+}
+
+CCS_API void ccs_master_read_inputs(Handle* h, uint8_t* data, uint16_t len) {
+  h->slave->escDev.masterReadInputs(data, len);
+}
+
+CCS_API uint32_t ccs_pram_writes(Handle* h) { return h->slave->escDev.pramWrites(); }
+
+// ---- input slave physics -----------------------------------------------------------------
+CCS_API void ccs_set_inputs(Handle* h, const uint16_t* encoder_raw, uint16_t tof_mm,
+                            const float* accel_g, const float* gyro_dps) {
+  InputSlave* in = asInput(h->slave);
+  for (int i = 0; i < 3; ++i) in->enc[i].setRaw(encoder_raw[i]);
+  in->tof.setDistanceMm(tof_mm);
+  in->imu.setAccelG(accel_g[0], accel_g[1], accel_g[2]);
+  in->imu.setGyroDps(gyro_dps[0], gyro_dps[1], gyro_dps[2]);
+}
+
+CCS_API void ccs_set_tof_measurement_us(Handle* h, uint32_t us) {
+  if (h->kind == 0) asInput(h->slave)->tof.setMeasurementUs(us);
+}
+
+// ---- output slave: what the PCA9685 drives -----------------------------------------------
+// Pulse length in PCA ticks of PCA channel first + i (i < count); 0 = no pulse (asleep,
+// full off/on). Returns the number of channels written.
+CCS_API int ccs_pca_ticks(Handle* h, uint8_t first, uint8_t count, uint16_t* ticks) {
+  if (h->kind != 1) return 0;
+  const emu::EmuPca9685& p = asOutput(h->slave)->pcaDev;
+  const bool asleep = (p.mode1() & 0x10) != 0;
+  for (uint8_t i = 0; i < count; ++i) {
+    const uint8_t ch = (uint8_t)(first + i);
+    const uint16_t on = p.onCount(ch), off = p.offCount(ch);
+    if (asleep || !p.present() || (on & 0x1000) || (off & 0x1000)) {
+      ticks[i] = 0;
+    } else {
+      ticks[i] = (uint16_t)((off - on) & 0x0FFF);
+    }
+  }
+  return count;
+}
+
+CCS_API uint8_t ccs_output_first_channel() { return cc::OutputApp::kFirstPcaChannel; }
+
+// ---- faults --------------------------------------------------------------------------------
+// fault 0: device absent (on = absent); 1: address NACK on every transaction.
+CCS_API int ccs_set_fault(Handle* h, int which, int fault, int on) {
+  emu::Device* d = device(h->slave, h->kind, which);
+  if (!d) return 0;
+  if (fault == 0) {
+    d->setPresent(!on);
+  } else if (fault == 1) {
+    d->faults.addrNack = on ? emu::Faults::kForever : 0;
+  } else {
+    return 0;
+  }
+  return 1;
+}
