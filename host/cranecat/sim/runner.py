@@ -1,4 +1,4 @@
-"""Build a simulated session (plant, firmware models, controller, scenario) and run it."""
+"""Build a simulated session (plant, the slaves' firmware, controller, scenario) and run it."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -6,14 +6,15 @@ from pathlib import Path
 from typing import Callable
 
 from cranecat.control import ControlConfig, make_controller
-from cranecat.plant import CranePlant, InputSlaveModel, OutputSlaveModel, PlantParams
+from cranecat.plant import CranePlant, PlantParams
 
 from .log import CycleLog, summary
-from .loop import SimulatedIO, run_loop
+from .firmware_io import FirmwareIO
+from .loop import run_loop
 from .scenarios import Scenario, make_scenario
 
-# Each controller runs with the input firmware it was built with: the seed's MA-32 sketch at
-# ~20 Hz, or the cranecat firmware's complementary filter at 200 Hz.
+# Each controller runs with the input firmware build it was made for: the seed's MA-32 tilt
+# average (env input_slave_ma32) or the cranecat complementary filter.
 FIRMWARE_FILTER = {"seed": "ma32", "cranecat": "complementary"}
 
 
@@ -35,10 +36,10 @@ def simulate(scenario: str, controller: str, *, dt: float = 0.01,
     ctrl = make_controller(controller, config, dt=dt)
     scen = make_scenario(scenario, config)
     crane = CranePlant(params, seed=seed, tilt=scen.tilt)
-    input_model = InputSlaveModel(crane, filter=input_filter or FIRMWARE_FILTER[controller])
-    for fault in scen.faults:
-        input_model.inject(*fault)
-    io = SimulatedIO(crane, input_model, OutputSlaveModel())
+    io = FirmwareIO(crane, input_filter or FIRMWARE_FILTER[controller], scen.faults)
     io.input_lost = list(scen.input_lost)
-    log = run_loop(io, ctrl, scen, dt, duration_s=duration_s, progress=progress)
+    try:
+        log = run_loop(io, ctrl, scen, dt, duration_s=duration_s, progress=progress)
+    finally:
+        io.close()
     return SimResult(log=log, scenario=scen, summary=summary(log, scen))

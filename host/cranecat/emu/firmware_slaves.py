@@ -1,0 +1,249 @@
+"""The two slaves' firmware (host build, cranecat.emu.firmware_lib) and the plant around it.
+
+`FirmwareInputSlave` / `FirmwareOutputSlave` wrap one firmware instance each: its virtual
+clock, its emulated I2C devices and its LAN9252 PDI model. The PDI either works on an ESC
+memory the caller owns (the emulated EtherCAT segment: the Python ESC's memory that SOEM
+reads and writes) or on its own, with the host as an ideal master (`cranecat sim`).
+
+`FirmwareCrane` is the whole crane for `cranecat sim`: plant, sensor physics and both
+firmwares on one virtual clock, advanced in 1 ms plant steps.
+"""
+from __future__ import annotations
+
+import ctypes
+
+from . import firmware_lib
+
+INPUT, OUTPUT = 0, 1
+AL_OP = 8
+SM_WATCHDOG_US = 100_000          # the ESC's power-on SM watchdog (2498 / 1000 -> 100 ms)
+INPUTS_ADDR = 0x1200              # SM1, where the firmware's Lan9252 driver writes the TxPDO
+PLANT_STEP_S = 0.001              # plant integration and sensor update period
+# The boards power up before the master starts: by then every sensor (ToF: init,
+# calibration, first range) has been read and published.
+BOOT_S = 0.5
+
+# Device numbers of ccs_set_fault (firmware/hostsim/hostsim.cpp).
+INPUT_DEVICES = {"enc1": 0, "enc2": 1, "enc3": 2, "tof": 3, "imu": 4, "mux": 5}
+FAULT_ABSENT, FAULT_NACK = 0, 1
+# Scenario fault names: a sensor that NACKs, a ToF whose reading freezes, a hung input MCU.
+FAULTS = ("tof_stuck", "tof_fail", "imu_fail", "enc1_fail", "enc2_fail", "enc3_fail", "frozen")
+
+
+def _ns(t_s: float) -> int:
+    return max(0, int(round(t_s * 1e9)))
+
+
+class FirmwareSlave:
+    kind = INPUT
+
+    def __init__(self, variant: str = "complementary", esc_memory: bytearray | None = None):
+        self.lib = lib = firmware_lib.load(variant)
+        self.variant = variant
+        self.handle = lib.ccs_create(self.kind)
+        if not self.handle:
+            raise MemoryError("firmware host build: cannot create a slave")
+        sizes = lib.ccs_pdo_sizes(self.kind)
+        self.rx_size, self.tx_size = sizes & 0xFFFF, sizes >> 16
+        self._tx_buf = (ctypes.c_uint8 * self.tx_size)()
+        self._memory = None
+        if esc_memory is not None:
+            self._memory = (ctypes.c_uint8 * len(esc_memory)).from_buffer(esc_memory)
+            lib.ccs_attach_esc_memory(self.handle, self._memory, len(esc_memory))
+        else:
+            lib.ccs_master_set_al(self.handle, AL_OP, SM_WATCHDOG_US)
+        self.iterations = 0
+        self._started = False
+
+    def begin(self) -> None:
+        self.lib.ccs_begin(self.handle)
+        self._started = True
+
+    def run_until(self, t_s: float) -> int:
+        """Run the firmware loop until its clock reaches t_s (firmware time)."""
+        n = self.lib.ccs_run_until_ns(self.handle, _ns(t_s))
+        self.iterations += n
+        return n
+
+    def stall_until(self, t_s: float) -> None:
+        """Time passes, the loop does not run (a hung MCU)."""
+        self.lib.ccs_stall_until_ns(self.handle, _ns(t_s))
+
+    @property
+    def now_s(self) -> float:
+        return self.lib.ccs_now_ns(self.handle) * 1e-9
+
+    @property
+    def pram_writes(self) -> int:
+        return self.lib.ccs_pram_writes(self.handle)
+
+    # ideal master (own ESC memory only)
+    def master_write(self, data: bytes) -> None:
+        self.lib.ccs_master_write_outputs(self.handle, data, len(data))
+
+    def master_read(self) -> bytes:
+        self.lib.ccs_master_read_inputs(self.handle, self._tx_buf, self.tx_size)
+        return bytes(self._tx_buf)
+
+    def close(self) -> None:
+        if self.handle:
+            self.lib.ccs_destroy(self.handle)
+            self.handle = None
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:       # interpreter shutdown: the library may be gone already
+            pass
+
+
+class FirmwareInputSlave(FirmwareSlave):
+    kind = INPUT
+
+    def __init__(self, variant: str = "complementary", esc_memory: bytearray | None = None):
+        super().__init__(variant, esc_memory)
+        self._raw = (ctypes.c_uint16 * 3)()
+        self._accel = (ctypes.c_float * 3)()
+        self._gyro = (ctypes.c_float * 3)()
+
+    def store_zero(self, offsets: list[int]) -> None:
+        """Encoder zero record in the slave's EEPROM (a calibrated crane); before begin()."""
+        if not self.lib.ccs_store_zero(self.handle, (ctypes.c_int32 * 3)(*offsets)):
+            raise RuntimeError("firmware ZeroStore refused the zero record")
+
+    def set_tof_period(self, period_s: float) -> None:
+        self.lib.ccs_set_tof_measurement_us(self.handle, int(period_s * 1e6))
+
+    def set_inputs(self, raw: list[int], tof_mm: float, accel, gyro) -> None:
+        self._raw[:] = raw
+        self._accel[:] = accel
+        self._gyro[:] = gyro
+        mm = min(max(int(round(tof_mm)), 0), 0xFFFF)
+        self.lib.ccs_set_inputs(self.handle, self._raw, mm, self._accel, self._gyro)
+
+    def set_fault(self, device: str, fault: int, on: bool) -> None:
+        self.lib.ccs_set_fault(self.handle, INPUT_DEVICES[device], fault, 1 if on else 0)
+
+
+class FirmwareOutputSlave(FirmwareSlave):
+    kind = OUTPUT
+
+    def __init__(self, variant: str = "complementary", esc_memory: bytearray | None = None):
+        super().__init__(variant, esc_memory)
+        self._ticks = (ctypes.c_uint16 * 6)()
+        self._first = self.lib.ccs_output_first_channel()
+
+    def ticks(self) -> list[int]:
+        """Pulse length (PCA ticks) on each servo's PCA9685 channel; 0 = no pulse."""
+        self.lib.ccs_pca_ticks(self.handle, self._first, 6, self._ticks)
+        return list(self._ticks)
+
+    def set_pca_fault(self, fault: int, on: bool) -> None:
+        self.lib.ccs_set_fault(self.handle, 0, fault, 1 if on else 0)
+
+
+class SensorFaults:
+    """Scenario faults [(name, start_s, end_s)] applied to the input slave's devices."""
+
+    def __init__(self, faults=()):
+        self.faults = []
+        for name, start, end in faults:
+            if name not in FAULTS:
+                raise ValueError(f"fault must be one of {FAULTS}, got {name!r}")
+            self.faults.append((name, float(start), float(end)))
+        self._on: set[str] = set()
+
+    def active(self, name: str, t_s: float) -> bool:
+        return any(n == name and start <= t_s < end for n, start, end in self.faults)
+
+    def apply(self, slave: FirmwareInputSlave, t_s: float) -> None:
+        if not self.faults:
+            return
+        for name in {n for n, _, _ in self.faults}:
+            on = self.active(name, t_s)
+            if on == (name in self._on):
+                continue
+            (self._on.add if on else self._on.discard)(name)
+            if name.endswith("_fail"):
+                slave.set_fault(name[:-5], FAULT_NACK, on)
+
+
+def neutral_counts() -> list[int]:
+    from cranecat.pdo import servo_limits      # generated from esi/slaves.yaml
+    return [neutral for _, _, _, neutral in servo_limits()]
+
+
+class PlantDrive:
+    """The plant side of both slaves: sets the input slave's sensors from the plant and
+    integrates the plant with the pulses the output slave's PCA9685 drives. A channel
+    without a pulse keeps its servo where the last pulse left it (neutral at power-on)."""
+
+    def __init__(self, plant, faults=()):
+        from cranecat.plant.devices import SensorPhysics
+        self.plant = plant
+        self.physics = SensorPhysics(plant)
+        self.faults = SensorFaults(faults)
+        self.counts = neutral_counts()
+        self._tof_mm = self.physics.tof_mm(0.0)
+
+    def prepare(self, slave: FirmwareInputSlave) -> None:
+        slave.store_zero(self.physics.zero_counts)
+        slave.set_tof_period(self.plant.params.sensors.tof_period_s)
+        self.sense(slave, 0.0)
+
+    def sense(self, slave: FirmwareInputSlave, t_s: float) -> None:
+        self.faults.apply(slave, t_s)
+        if not self.faults.active("tof_stuck", t_s):
+            self._tof_mm = self.physics.tof_mm(t_s)
+        accel, gyro = self.physics.imu()
+        slave.set_inputs(self.physics.encoder_raw(), self._tof_mm, accel, gyro)
+
+    def run_input(self, slave: FirmwareInputSlave, t_s: float) -> None:
+        if self.faults.active("frozen", t_s):
+            slave.stall_until(t_s)
+        else:
+            slave.run_until(t_s)
+
+    def drive(self, ticks: list[int], h: float) -> None:
+        counts = self.counts
+        for i, tick in enumerate(ticks):
+            if tick:
+                counts[i] = tick
+        self.plant.step(h, counts)
+
+
+class FirmwareCrane:
+    """Plant + both firmwares with the host as an ideal master (AL OP, SM watchdog 100 ms).
+    Scenario time 0 is BOOT_S after power-on; the plant rests at its initial pose until then."""
+
+    def __init__(self, plant, variant: str = "complementary", faults=()):
+        self.plant = plant
+        self.drive = PlantDrive(plant, faults)
+        self.input = FirmwareInputSlave(variant)
+        self.output = FirmwareOutputSlave(variant)
+        self.drive.prepare(self.input)
+        self.input.begin()
+        self.output.begin()
+        self.input.run_until(BOOT_S)
+        self.output.run_until(BOOT_S)
+        self.t = 0.0
+
+    def advance(self, now_s: float) -> None:
+        """Firmware and plant up to now_s, in plant steps of <= 1 ms."""
+        drive, inp, out = self.drive, self.input, self.output
+        while self.t < now_s - 1e-12:
+            h = min(PLANT_STEP_S, now_s - self.t)
+            drive.sense(inp, self.t)
+            t = self.t + h
+            drive.run_input(inp, t + BOOT_S)
+            out.run_until(t + BOOT_S)
+            drive.drive(out.ticks(), h)
+            self.t = t
+
+    @property
+    def q(self):
+        return self.plant.q
+
+    def close(self) -> None:
+        self.input.close()
+        self.output.close()
