@@ -36,8 +36,8 @@ from cranecat.kinematics import inverse, inverse_fast, knuckle_q3, tof_to_q4
 from cranecat.kinematics.sensors import TOF_RETRACTED_MM, _Q4_PER_MM as Q4_PER_MM
 from cranecat.kinematics.geometry import L1, L2, L3, L4, L5, L6
 from cranecat.pdo import codec
-from cranecat.plant import CranePlant, InputSlaveModel, OutputSlaveModel, PlantParams
-from cranecat.sim.loop import SimulatedIO
+from cranecat.plant import CranePlant, PlantParams
+from cranecat.sim.firmware_io import FirmwareIO
 from cranecat.sim.runner import FIRMWARE_FILTER
 from cranecat.sim.scenarios import make_scenario
 
@@ -46,7 +46,7 @@ TWO_PI = 2.0 * math.pi
 
 
 def record_session(controller_name: str, cycles: int):
-    """Closed loop against the simulated slaves on the thesis path, through PDO bytes.
+    """Closed loop against the slaves' firmware on the thesis path, through PDO bytes.
 
     Returns [(input frame, operator, now, output frame, pos_ref)] per cycle.
     """
@@ -54,8 +54,7 @@ def record_session(controller_name: str, cycles: int):
     controller = make_controller(controller_name, config)
     scenario = make_scenario("path", config)
     plant = CranePlant(PlantParams.load(None), seed=0)
-    io = SimulatedIO(plant, InputSlaveModel(plant, FIRMWARE_FILTER[controller_name]), OutputSlaveModel(),
-                     wire=False)
+    io = FirmwareIO(plant, FIRMWARE_FILTER[controller_name])
     tx_codec, rx_codec = codec("input_slave", "tx"), codec("output_slave", "rx")
     frame_out = rx_codec.encode_fast({"heartbeat": 0})
     session = []

@@ -1,4 +1,4 @@
-"""Application side (loopback and firmware models) and the run-time control commands."""
+"""Application side (loopback and the slaves' firmware) and the run-time control commands."""
 from __future__ import annotations
 
 
@@ -26,8 +26,7 @@ def test_loopback_echoes_outputs_and_counts_steps(bus, clock):
     assert in1[:2] == b"\x07\x08" and counter_of(in1) == 3
 
 
-def test_plant_apps_drive_neutral_until_op_and_follow_commands_in_op(clock):
-    pytest.importorskip("cranecat.plant")
+def test_firmware_apps_drive_neutral_until_op_and_follow_commands_in_op(clock):
     from cranecat.pdo import codec
     bus = make_bus(clock)
     bus.emu.applications = build_applications("plant", ["output_slave", "input_slave"])
@@ -47,16 +46,20 @@ def test_plant_apps_drive_neutral_until_op_and_follow_commands_in_op(clock):
         data, _, _ = bus.one(fr.LRW, 0, image)
         return tx_out.decode_fast(data[16:36]), tx_in.decode_fast(data[36:90])
 
-    out, inp = cycle(1, 500)
+    for beat in range(1, 200):                                   # firmware boot: PDI, sensors
+        out, inp = cycle(1, 500)
     assert out["not_op"] and out["applied_slew"] == 350           # not OP yet: neutral
+    assert bus.emu.applications["output_slave"].world.ticks[0] == 350   # the PCA9685 pulse
     for station in (0x1001, 0x1002):
         bus.fpwr(station, 0x0120, b"\x08\x00")                   # device emulation: OP
     first_counter = inp["sample_counter"]
-    for beat in range(2, 40):
+    assert first_counter > 0
+    for beat in range(2, 60):
         out, inp = cycle(beat, 500)
     assert not out["not_op"] and out["clamped"] and out["applied_slew"] == 450
-    assert out["heartbeat_echo"] == 39
+    assert out["heartbeat_echo"] == 59
     assert inp["sample_counter"] > first_counter
+    assert bus.emu.applications["output_slave"].world.ticks[0] == 450
 
 
 def test_control_commands(bus):
@@ -78,14 +81,24 @@ def test_control_commands(bus):
 
 
 def test_plant_setup_takes_the_scenario_tilt_and_faults():
-    pytest.importorskip("cranecat.sim.scenarios")
-    from cranecat.emu.apps import PlantInputApp, PlantSetup, PlantWorld
-    from cranecat.emu.apps import _load_scenario
+    from cranecat.emu.apps import PlantSetup
+    from cranecat.emu.firmware_apps import PlantWorld, _load_scenario
     world = PlantWorld(PlantSetup(scenario="heave"))
     scenario = _load_scenario("heave", "cranecat")
     for t in (0.0, 3.0, 7.5):
         assert world.plant.tilt_profile(t) == scenario.tilt(t)
-    app = PlantInputApp(world)
-    assert app.model.faults == list(scenario.faults)
-    world.advance(0.0105, [350] * 6)
+    faulty = PlantWorld(PlantSetup(scenario="joystick-script"))
+    assert faulty.drive.faults.faults == [(name, float(a), float(b))
+                                          for name, a, b in _load_scenario("joystick-script", "cranecat").faults]
+    assert faulty.drive.faults.faults[0][0] == "tof_stuck"
+    assert world.variant == "complementary"
+    world.advance(0.0105)
     assert world.plant.t == pytest.approx(0.0105)
+
+
+def test_plant_app_names_the_build_command_when_the_firmware_is_not_built(monkeypatch):
+    from cranecat.emu import firmware_lib
+    monkeypatch.setattr(firmware_lib, "_loaded", {})
+    monkeypatch.setattr(firmware_lib, "status", lambda: "not built")
+    with pytest.raises(firmware_lib.FirmwareBuildError, match="python -m cranecat.emu.firmware_lib"):
+        firmware_lib.load("complementary")

@@ -1,12 +1,13 @@
-"""run_loop talks to any SlaveIO; SimulatedIO wires the plant and the firmware models."""
+"""run_loop talks to any SlaveIO; FirmwareIO wires the plant and the slaves' firmware."""
 import math
 
 import pytest
 
 from cranecat.control import ControlConfig, OperatorInput, make_controller
-from cranecat.plant import CranePlant, InputSlaveModel, OutputSlaveModel, PlantParams
+from cranecat.plant import CranePlant, PlantParams
+from cranecat.sim.firmware_io import FirmwareIO
 from cranecat.sim.log import COLUMNS, error_stats, summary
-from cranecat.sim.loop import SimulatedIO, run_loop
+from cranecat.sim.loop import run_loop
 from cranecat.sim.scenarios import Scenario, make_scenario
 
 
@@ -24,7 +25,7 @@ class RecordingIO:
 
 def _sim_io(seed=0):
     plant = CranePlant(PlantParams.load(None), seed=seed)
-    return SimulatedIO(plant, InputSlaveModel(plant, "complementary"), OutputSlaveModel())
+    return FirmwareIO(plant, "complementary")
 
 
 def test_loop_increments_the_heartbeat_and_sends_counts():

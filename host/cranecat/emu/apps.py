@@ -1,7 +1,7 @@
-"""Application side of the emulated slaves: what the Arduino firmware does through the PDI.
+"""Application side of the emulated slaves: what runs behind each ESC's PDI.
 
-Each slave gets a `SlaveApplication` whose `step(pdi, now_s)` runs one firmware loop
-iteration: read the master's outputs (latest complete SM buffer), compute, publish inputs.
+Each slave gets a `SlaveApplication` whose `step(pdi, now_s)` runs the application up to
+now_s: the crane's own firmware (cranecat.emu.firmware_apps, app kind "plant") or a loopback.
 Like the EasyCAT library, an application only sees outputs in OP with a running watchdog;
 otherwise it is told so through the `PdiPort` flags and must act safe on its own.
 """
@@ -47,6 +47,11 @@ class PdiPort:
     def write_inputs(self, data: bytes) -> None:
         self._esc.pdi_write_inputs(data)
 
+    @property
+    def memory(self) -> bytearray:
+        """The ESC memory the LAN9252 PDI reaches (process RAM, AL status, SM watchdog)."""
+        return self._esc.mem
+
 
 class SlaveApplication(Protocol):
     def step(self, pdi: PdiPort, now_s: float) -> None: ...
@@ -78,9 +83,6 @@ class LoopbackApp:
         return f"app=loopback steps={self.steps}"
 
 
-PLANT_SUBSTEP_S = 0.001      # as cranecat.sim: the plant integrates at <= 1 ms
-
-
 @dataclass(frozen=True)
 class PlantSetup:
     """How the plant side is built; `scenario` brings the scenario's tilt profile and
@@ -91,98 +93,16 @@ class PlantSetup:
     controller: str = "cranecat"
 
 
-class PlantWorld:
-    """The crane plant shared by both firmware models; stepped in real (emulator) time with
-    the counts the output slave last applied."""
-
-    def __init__(self, setup: PlantSetup = PlantSetup()):
-        from cranecat.plant import CranePlant, PlantParams
-        self.setup = setup
-        self.scenario = _load_scenario(setup.scenario, setup.controller) if setup.scenario else None
-        tilt = self.scenario.tilt if self.scenario is not None else None
-        self.plant = CranePlant(PlantParams.load(setup.params_path), seed=setup.seed, tilt=tilt)
-        self.applied: list[int] | None = None
-        self._t = 0.0
-
-    def advance(self, now_s: float, neutral: list[int]) -> None:
-        """Integrate up to firmware time now_s (zero-order hold on the applied counts)."""
-        counts = self.applied if self.applied is not None else neutral
-        while self._t < now_s - 1e-12:
-            h = min(PLANT_SUBSTEP_S, now_s - self._t)
-            self.plant.step(h, counts)
-            self._t += h
-
-
-def _load_scenario(name: str, controller: str):
-    from cranecat.control import ControlConfig
-    from cranecat.sim.scenarios import make_scenario
-    return make_scenario(name, ControlConfig.load(None, controller))
-
-
-class PlantOutputApp:
-    """Output slave firmware model (clamps, neutral on not-OP / watchdog / heartbeat loss)."""
-
-    def __init__(self, world: PlantWorld):
-        from cranecat.pdo import codec
-        from cranecat.plant import OutputSlaveModel
-        self.world = world
-        self.model = OutputSlaveModel()
-        self.rx = codec("output_slave", "rx")
-        self.tx = codec("output_slave", "tx")
-        self.last_status = 0
-
-    def step(self, pdi: PdiPort, now_s: float) -> None:
-        raw = pdi.read_outputs()
-        record = self.rx.decode_fast(raw) if raw is not None and len(raw) == self.rx.size else None
-        tx = self.model.process(record, now_s, op=pdi.operational, watchdog_ok=pdi.watchdog_ok)
-        self.world.applied = list(self.model.applied)
-        self.last_status = tx["status"]
-        pdi.write_inputs(self.tx.encode_fast(tx))
-
-    def summary(self) -> str:
-        applied = ",".join(str(count) for count in self.model.applied)
-        return f"app=plant applied={applied} status=0x{self.last_status:02x}"
-
-
-class PlantInputApp:
-    """Input slave firmware model: samples the plant (encoders, ToF, IMU) every step."""
-
-    def __init__(self, world: PlantWorld):
-        from cranecat.pdo import codec
-        from cranecat.plant import InputSlaveModel, OutputSlaveModel
-        from cranecat.sim.runner import FIRMWARE_FILTER    # each controller has its input firmware
-        self.world = world
-        self.model = InputSlaveModel(world.plant, filter=FIRMWARE_FILTER[world.setup.controller])
-        for fault in (world.scenario.faults if world.scenario is not None else ()):
-            self.model.inject(*fault)
-        self.neutral = OutputSlaveModel().neutral
-        self.rx = codec("input_slave", "rx")
-        self.tx = codec("input_slave", "tx")
-        self.last: dict = {}
-
-    def step(self, pdi: PdiPort, now_s: float) -> None:
-        self.world.advance(now_s, self.neutral)
-        raw = pdi.read_outputs()
-        record = self.rx.decode_fast(raw) if raw is not None and len(raw) == self.rx.size else None
-        self.last = self.model.process(record, now_s)
-        pdi.write_inputs(self.tx.encode_fast(self.last))
-
-    def summary(self) -> str:
-        q = ",".join(f"{value:.4f}" for value in self.world.plant.q)
-        return (f"app=plant sample_counter={self.last.get('sample_counter', 0)} q={q}"
-                f" tilt_deg={self.world.plant.tilt_deg:.3f}")
-
-
 def build_applications(kind: str, keys: list[str], setup: PlantSetup = PlantSetup()) -> dict[str, SlaveApplication]:
-    """kind 'loopback' or 'plant' -> {slave key: application}. Raises ImportError when the
-    plant models (cranecat.plant / cranecat.pdo) are not importable."""
+    """kind 'loopback' or 'plant' (the slaves' firmware on the crane plant) -> {slave key:
+    application}. FirmwareBuildError when the firmware's host build is missing or stale."""
     if kind == "loopback":
         return {key: LoopbackApp() for key in keys}
     if kind != "plant":
         raise ValueError(f"unknown application kind {kind!r} (plant, loopback)")
-    world = PlantWorld(setup)
-    factories = {"output_slave": lambda: PlantOutputApp(world), "input_slave": lambda: PlantInputApp(world)}
-    return {key: factories[key]() if key in factories else LoopbackApp() for key in keys}
+    from .firmware_apps import firmware_applications
+    firmware = firmware_applications(setup)
+    return {key: firmware[key] if key in firmware else LoopbackApp() for key in keys}
 
 
 def counter_of(inputs: bytes) -> int:

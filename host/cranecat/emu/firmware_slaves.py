@@ -15,7 +15,7 @@ import ctypes
 from . import firmware_lib
 
 INPUT, OUTPUT = 0, 1
-AL_OP = 8
+AL_SAFEOP, AL_OP = 4, 8
 SM_WATCHDOG_US = 100_000          # the ESC's power-on SM watchdog (2498 / 1000 -> 100 ms)
 INPUTS_ADDR = 0x1200              # SM1, where the firmware's Lan9252 driver writes the TxPDO
 PLANT_STEP_S = 0.001              # plant integration and sensor update period
@@ -26,7 +26,8 @@ BOOT_S = 0.5
 # Device numbers of ccs_set_fault (firmware/hostsim/hostsim.cpp).
 INPUT_DEVICES = {"enc1": 0, "enc2": 1, "enc3": 2, "tof": 3, "imu": 4, "mux": 5}
 FAULT_ABSENT, FAULT_NACK = 0, 1
-# Scenario fault names: a sensor that NACKs, a ToF whose reading freezes, a hung input MCU.
+# Scenario fault names: a sensor that NACKs, a ToF that stops delivering new ranges (its
+# measurement never completes), a hung input MCU.
 FAULTS = ("tof_stuck", "tof_fail", "imu_fail", "enc1_fail", "enc2_fail", "enc3_fail", "frozen")
 
 
@@ -51,7 +52,10 @@ class FirmwareSlave:
             self._memory = (ctypes.c_uint8 * len(esc_memory)).from_buffer(esc_memory)
             lib.ccs_attach_esc_memory(self.handle, self._memory, len(esc_memory))
         else:
-            lib.ccs_master_set_al(self.handle, AL_OP, SM_WATCHDOG_US)
+            # The ideal master: SAFEOP until its first outputs, then OP (as SAFEOP->OP waits
+            # for a first output frame on the real ESC).
+            lib.ccs_master_set_al(self.handle, AL_SAFEOP, SM_WATCHDOG_US)
+        self._op = False
         self.iterations = 0
         self._started = False
 
@@ -80,6 +84,9 @@ class FirmwareSlave:
     # ideal master (own ESC memory only)
     def master_write(self, data: bytes) -> None:
         self.lib.ccs_master_write_outputs(self.handle, data, len(data))
+        if not self._op:
+            self._op = True
+            self.lib.ccs_master_set_al(self.handle, AL_OP, SM_WATCHDOG_US)
 
     def master_read(self) -> bytes:
         self.lib.ccs_master_read_inputs(self.handle, self._tx_buf, self.tx_size)
@@ -145,7 +152,10 @@ class FirmwareOutputSlave(FirmwareSlave):
 class SensorFaults:
     """Scenario faults [(name, start_s, end_s)] applied to the input slave's devices."""
 
-    def __init__(self, faults=()):
+    STUCK_MEASUREMENT_S = 3600.0
+
+    def __init__(self, faults=(), tof_period_s: float = 0.033):
+        self.tof_period_s = tof_period_s
         self.faults = []
         for name, start, end in faults:
             if name not in FAULTS:
@@ -166,6 +176,8 @@ class SensorFaults:
             (self._on.add if on else self._on.discard)(name)
             if name.endswith("_fail"):
                 slave.set_fault(name[:-5], FAULT_NACK, on)
+            elif name == "tof_stuck":
+                slave.set_tof_period(self.STUCK_MEASUREMENT_S if on else self.tof_period_s)
 
 
 def neutral_counts() -> list[int]:
@@ -182,7 +194,7 @@ class PlantDrive:
         from cranecat.plant.devices import SensorPhysics
         self.plant = plant
         self.physics = SensorPhysics(plant)
-        self.faults = SensorFaults(faults)
+        self.faults = SensorFaults(faults, plant.params.sensors.tof_period_s)
         self.counts = neutral_counts()
         self._tof_mm = self.physics.tof_mm(0.0)
 
@@ -193,8 +205,7 @@ class PlantDrive:
 
     def sense(self, slave: FirmwareInputSlave, t_s: float) -> None:
         self.faults.apply(slave, t_s)
-        if not self.faults.active("tof_stuck", t_s):
-            self._tof_mm = self.physics.tof_mm(t_s)
+        self._tof_mm = self.physics.tof_mm(t_s)
         accel, gyro = self.physics.imu()
         slave.set_inputs(self.physics.encoder_raw(), self._tof_mm, accel, gyro)
 

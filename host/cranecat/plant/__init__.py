@@ -1,10 +1,11 @@
-"""cranecat.plant — simulated crane and Python models of the two slave firmwares."""
+"""cranecat.plant — the simulated crane (hydraulics, tilt) and what its sensors see.
+
+The slaves themselves are the firmware, built for the host (cranecat.emu.firmware_lib).
+"""
 from .crane import CHANNELS, CranePlant, valve_velocity
-from .input_slave import InputSlaveModel, knuckle_theta_i, tof_mm_from_q4
-from .output_slave import OutputSlaveModel
+from .devices import SensorPhysics
 from .params import PlantParams, PlantParamsError, ValveParams
 from .tilt import HandWaveTilt, SineTilt
 
-__all__ = ["CHANNELS", "CranePlant", "HandWaveTilt", "InputSlaveModel", "OutputSlaveModel",
-           "PlantParams", "PlantParamsError", "SineTilt", "ValveParams", "knuckle_theta_i",
-           "tof_mm_from_q4", "valve_velocity"]
+__all__ = ["CHANNELS", "CranePlant", "HandWaveTilt", "PlantParams", "PlantParamsError", "SensorPhysics",
+           "SineTilt", "ValveParams", "valve_velocity"]

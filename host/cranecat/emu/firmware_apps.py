@@ -1,0 +1,113 @@
+"""The emulated slaves' applications are the firmware (host build) on the crane plant.
+
+Each slave's firmware runs on the Python ESC's memory (process RAM, AL status, SM watchdog
+as SOEM sees them over the veth) through its own Lan9252 driver and the emu_esc SPI model.
+Every emulator step runs each firmware loop up to the step's time; the input slave's step
+first integrates the plant with the pulses the output slave's PCA9685 drives, then sets the
+sensors from the plant. What a firmware wrote into its input SyncManager area is handed to
+the ESC's SyncManager, as the LAN9252 does at the end of a PDI write.
+"""
+from __future__ import annotations
+
+from .firmware_slaves import INPUTS_ADDR, PLANT_STEP_S, FirmwareInputSlave, FirmwareOutputSlave, PlantDrive
+
+
+class PlantWorld:
+    """The crane plant shared by both slaves' firmware; stepped in emulator time."""
+
+    def __init__(self, setup):
+        from cranecat.plant import CranePlant, PlantParams
+        from cranecat.sim.runner import FIRMWARE_FILTER    # each controller has its input firmware build
+        self.setup = setup
+        self.scenario = _load_scenario(setup.scenario, setup.controller) if setup.scenario else None
+        tilt = self.scenario.tilt if self.scenario is not None else None
+        self.plant = CranePlant(PlantParams.load(setup.params_path), seed=setup.seed, tilt=tilt)
+        self.variant = FIRMWARE_FILTER[setup.controller]
+        self.drive = PlantDrive(self.plant, self.scenario.faults if self.scenario is not None else ())
+        self.ticks = [0] * 6            # the output slave's PCA9685 pulses (0 = none)
+        self._t = 0.0
+
+    def advance(self, now_s: float) -> None:
+        """Integrate up to now_s with the pulses the PCA9685 drives (zero-order hold)."""
+        while self._t < now_s - 1e-12:
+            h = min(PLANT_STEP_S, now_s - self._t)
+            self.drive.drive(self.ticks, h)
+            self._t += h
+
+
+def _load_scenario(name: str, controller: str):
+    from cranecat.control import ControlConfig
+    from cranecat.sim.scenarios import make_scenario
+    return make_scenario(name, ControlConfig.load(None, controller))
+
+
+class _FirmwareApp:
+    slave_class = FirmwareInputSlave
+
+    def __init__(self, world: PlantWorld):
+        self.world = world
+        self.slave = None
+        self._published = 0
+        self.last: dict = {}
+
+    def _boot(self, pdi) -> None:
+        self.slave = self.slave_class(self.world.variant, pdi.memory)
+        self._prepare(self.slave)
+        self.slave.begin()
+
+    def _prepare(self, slave) -> None:
+        pass
+
+    def _publish(self, pdi) -> None:
+        writes = self.slave.pram_writes
+        if writes != self._published:
+            self._published = writes
+            size = pdi.input_size
+            pdi.write_inputs(bytes(pdi.memory[INPUTS_ADDR:INPUTS_ADDR + size]))
+
+    def close(self) -> None:
+        if self.slave is not None:
+            self.slave.close()
+
+
+class FirmwareOutputApp(_FirmwareApp):
+    slave_class = FirmwareOutputSlave
+
+    def step(self, pdi, now_s: float) -> None:
+        if self.slave is None:
+            self._boot(pdi)
+        self.slave.run_until(now_s)
+        self.world.ticks = self.slave.ticks()
+        self._publish(pdi)
+
+    def summary(self) -> str:
+        ticks = ",".join(str(tick) for tick in self.world.ticks)
+        iterations = self.slave.iterations if self.slave is not None else 0
+        return f"app=plant firmware=output_slave iterations={iterations} pca_ticks={ticks}"
+
+
+class FirmwareInputApp(_FirmwareApp):
+    slave_class = FirmwareInputSlave
+
+    def _prepare(self, slave) -> None:
+        self.world.drive.prepare(slave)
+
+    def step(self, pdi, now_s: float) -> None:
+        if self.slave is None:
+            self._boot(pdi)
+        world = self.world
+        world.advance(now_s)
+        world.drive.sense(self.slave, now_s)
+        world.drive.run_input(self.slave, now_s)
+        self._publish(pdi)
+
+    def summary(self) -> str:
+        q = ",".join(f"{value:.4f}" for value in self.world.plant.q)
+        iterations = self.slave.iterations if self.slave is not None else 0
+        return (f"app=plant firmware=input_slave/{self.world.variant} iterations={iterations} q={q}"
+                f" tilt_deg={self.world.plant.tilt_deg:.3f}")
+
+
+def firmware_applications(setup) -> dict:
+    world = PlantWorld(setup)
+    return {"output_slave": FirmwareOutputApp(world), "input_slave": FirmwareInputApp(world)}
