@@ -256,6 +256,11 @@ CCS_API int ccs_pca_ticks(Handle* h, uint8_t first, uint8_t count, uint16_t* tic
 
 CCS_API uint8_t ccs_output_first_channel() { return cc::OutputApp::kFirstPcaChannel; }
 
+// The output slave's heartbeat timeout as built (OutputApp::defaultConfig()).
+CCS_API uint32_t ccs_heartbeat_timeout_us() {
+  return cc::OutputApp::defaultConfig().heartbeatTimeoutUs;
+}
+
 // ---- faults --------------------------------------------------------------------------------
 // fault 0: device absent (on = absent); 1: address NACK on every transaction.
 CCS_API int ccs_set_fault(Handle* h, int which, int fault, int on) {

@@ -2,6 +2,7 @@
 one reply line out ("ok ..." / "error ...").
 
     unplug N | plug N [reset] | drop-replies N | status | restart-apps
+    device-fault KEY DEVICE absent|nack on|off     (firmware apps: an I2C device of slave KEY)
 """
 from __future__ import annotations
 
@@ -39,6 +40,13 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
             if after_restart is not None:
                 after_restart()
             return "ok applications restarted"
+        if verb == "device-fault" and len(args) == 4 and args[3] in ("on", "off"):
+            app = emulated.applications.get(args[0])
+            inject = getattr(app, "device_fault", None)
+            if inject is None:
+                return f"error slave {args[0]!r} runs no firmware with devices"
+            inject(args[1], args[2], args[3] == "on")
+            return f"ok device-fault {' '.join(args)}"
         if verb == "status" and not args:
             segment.refresh(segment.clock())
             stats = segment.stats
@@ -48,7 +56,8 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
             return "ok " + " | ".join([counters] + [describe(emulated, n) for n in range(len(segment.slaves))])
     except ValueError as exc:
         return f"error {exc}"
-    return f"error unknown command {line.strip()!r} (unplug N, plug N [reset], drop-replies N, status, restart-apps)"
+    return (f"error unknown command {line.strip()!r} (unplug N, plug N [reset], drop-replies N, status,"
+            " restart-apps, device-fault KEY DEVICE absent|nack on|off)")
 
 
 def describe(emulated: "EmulatedSegment", position: int) -> str:

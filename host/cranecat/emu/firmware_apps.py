@@ -9,7 +9,10 @@ the ESC's SyncManager, as the LAN9252 does at the end of a PDI write.
 """
 from __future__ import annotations
 
-from .firmware_slaves import INPUTS_ADDR, PLANT_STEP_S, FirmwareInputSlave, FirmwareOutputSlave, PlantDrive
+from .firmware_slaves import (FAULT_ABSENT, FAULT_NACK, INPUT_DEVICES, INPUTS_ADDR, PLANT_STEP_S, FirmwareInputSlave,
+                              FirmwareOutputSlave, PlantDrive)
+
+DEVICE_FAULTS = {"absent": FAULT_ABSENT, "nack": FAULT_NACK}
 
 
 class PlantWorld:
@@ -69,21 +72,46 @@ class _FirmwareApp:
         if self.slave is not None:
             self.slave.close()
 
+    def _fault(self, device: str, fault: str) -> int:
+        if fault not in DEVICE_FAULTS:
+            raise ValueError(f"fault must be one of {', '.join(DEVICE_FAULTS)}, got {fault!r}")
+        if self.slave is None:
+            raise ValueError("the firmware has not booted yet")
+        return DEVICE_FAULTS[fault]
+
 
 class FirmwareOutputApp(_FirmwareApp):
     slave_class = FirmwareOutputSlave
 
+    def __init__(self, world: PlantWorld):
+        super().__init__(world)
+        from cranecat.pdo import codec
+        self._tx = codec("output_slave", "tx")
+        self._memory = None
+
     def step(self, pdi, now_s: float) -> None:
         if self.slave is None:
             self._boot(pdi)
+            self._memory = pdi.memory
         self.slave.run_until(now_s)
         self.world.ticks = self.slave.ticks()
         self._publish(pdi)
 
+    def device_fault(self, device: str, fault: str, on: bool) -> None:
+        kind = self._fault(device, fault)
+        if device != "pca":
+            raise ValueError(f"the output slave has one device, pca; got {device!r}")
+        self.slave.set_pca_fault(kind, on)
+
     def summary(self) -> str:
+        """applied = the pulses on the valve servos' PCA9685 channels (0 = none), status =
+        the firmware's TxPDO status word."""
         ticks = ",".join(str(tick) for tick in self.world.ticks)
+        status = 0
+        if self._memory is not None:
+            status = self._tx.decode_fast(bytes(self._memory[INPUTS_ADDR:INPUTS_ADDR + self._tx.size]))["status"]
         iterations = self.slave.iterations if self.slave is not None else 0
-        return f"app=plant firmware=output_slave iterations={iterations} pca_ticks={ticks}"
+        return f"app=plant applied={ticks} status=0x{status:02x} firmware_iterations={iterations}"
 
 
 class FirmwareInputApp(_FirmwareApp):
@@ -100,6 +128,12 @@ class FirmwareInputApp(_FirmwareApp):
         world.drive.sense(self.slave, now_s)
         world.drive.run_input(self.slave, now_s)
         self._publish(pdi)
+
+    def device_fault(self, device: str, fault: str, on: bool) -> None:
+        kind = self._fault(device, fault)
+        if device not in INPUT_DEVICES:
+            raise ValueError(f"device must be one of {', '.join(INPUT_DEVICES)}, got {device!r}")
+        self.slave.set_fault(device, kind, on)
 
     def summary(self) -> str:
         q = ",".join(f"{value:.4f}" for value in self.world.plant.q)

@@ -166,6 +166,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         "ccs_set_tof_measurement_us": ([p, c.c_uint32], None),
         "ccs_pca_ticks": ([p, c.c_uint8, c.c_uint8, u16p], c.c_int),
         "ccs_output_first_channel": ([], c.c_uint8),
+        "ccs_heartbeat_timeout_us": ([], c.c_uint32),
         "ccs_set_fault": ([p, c.c_int, c.c_int, c.c_int], c.c_int),
     }
     for name, (args, result) in table.items():
