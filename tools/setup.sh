@@ -3,7 +3,8 @@
 #   1. Debian packages listed in tools/apt-packages.txt (only those missing),
 #   2. a virtualenv in .venv with the cranecat package (editable) and test tools,
 #   3. the control hot path compiled with Cython (optional; bit-identical to the Python),
-#   4. the offline PlatformIO core in .piocore (no PlatformIO registry needed).
+#   4. the offline PlatformIO core in .piocore (no PlatformIO registry needed),
+#   5. the firmware built for the host (build/hostsim: what the emulated slaves run).
 # Re-running is cheap: each step is skipped when already done.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -49,4 +50,7 @@ fi
 if [[ -x tools/pio-offline/provision.sh ]]; then
   tools/pio-offline/provision.sh
 fi
+
+# --- 5. The firmware built for the host (the emulated slaves; skipped when up to date) ---
+.venv/bin/python -m cranecat.emu.firmware_lib | { grep -v "up to date" || true; } | sed 's/^/[setup] /' >&2
 say "ready ($root)"

@@ -99,6 +99,6 @@ def test_plant_setup_takes_the_scenario_tilt_and_faults():
 def test_plant_app_names_the_build_command_when_the_firmware_is_not_built(monkeypatch):
     from cranecat.emu import firmware_lib
     monkeypatch.setattr(firmware_lib, "_loaded", {})
-    monkeypatch.setattr(firmware_lib, "status", lambda: "not built")
+    monkeypatch.setattr(firmware_lib, "status", lambda: "missing")
     with pytest.raises(firmware_lib.FirmwareBuildError, match="python -m cranecat.emu.firmware_lib"):
         firmware_lib.load("complementary")

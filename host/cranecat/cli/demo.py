@@ -24,14 +24,17 @@ def register(subparsers, summary: str) -> None:
     p.add_argument("--period-ms", type=float, default=10.0, help="master cycle period (default 10 ms)")
     p.add_argument("--controller", choices=["cranecat", "seed"], default="cranecat")
     p.add_argument("--sim", action="store_true", help="skip the EtherCAT stack: in-process simulation only")
+    p.add_argument("--firmware", choices=["native"], default="native",
+                   help="how the slaves' firmware runs: native = its code built for the host (the only "
+                        "back end so far; `python -m cranecat.emu.firmware_lib` builds it)")
     p.add_argument("--rt-priority", type=int, default=40, metavar="PRIO",
                    help="SCHED_FIFO priority of master (PRIO) and emulator (PRIO-1), default 40; 0 = normal")
     p.set_defaults(func=run)
 
 
-def _emulator_args(controller: str) -> list[str]:
+def _emulator_args(controller: str, firmware: str = "native") -> list[str]:
     """The emulated plant gets the scenario's tilt waves and the controller's input firmware."""
-    return ["--scenario", SCENARIO, "--controller", controller]
+    return ["--scenario", SCENARIO, "--controller", controller, "--firmware", firmware]
 
 
 def run_simulation(args: argparse.Namespace, why: str) -> int:
@@ -69,7 +72,11 @@ def _report(summary: dict, bus, files: list[Path], out: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from cranecat.emu.firmware_lib import load
     from cranecat.ethercat.netns import namespace_support
+    from cranecat.sim.runner import FIRMWARE_FILTER
+
+    load(FIRMWARE_FILTER[args.controller])   # a missing or stale firmware build: one line, the command
 
     if args.sim:
         return run_simulation(args, "--sim given")
@@ -88,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
 
     period_s = args.period_ms / 1000.0
     try:
-        with emulated_segment(_emulator_args(args.controller)) as emu:
+        with emulated_segment(_emulator_args(args.controller, args.firmware)) as emu:
             if args.rt_priority:
                 # Cycle timing matters more than the rest of the machine for this session.
                 try:

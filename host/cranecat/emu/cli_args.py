@@ -2,8 +2,12 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+
+
+# Firmware back ends of the plant application (the simavr one, running the .elf images, is
+# to come).
+FIRMWARE_BACKENDS = ("native",)
 
 
 class EmuStartError(Exception):
@@ -13,7 +17,11 @@ class EmuStartError(Exception):
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--iface", required=True, help="network interface to serve (AF_PACKET, EtherType 0x88A4)")
     parser.add_argument("--app", choices=("plant", "loopback"), default="plant",
-                        help="application side of the slaves (default: plant firmware models + crane plant)")
+                        help="application side of the slaves (default plant: the slaves' firmware on the crane "
+                             "plant; loopback: echo without firmware)")
+    parser.add_argument("--firmware", choices=FIRMWARE_BACKENDS, default="native",
+                        help="how the firmware runs: native = its code built for the host "
+                             "(python -m cranecat.emu.firmware_lib builds it)")
     parser.add_argument("--al-mode", choices=("emulation", "strict"), default="emulation",
                         help="emulation: ESC device emulation like the EasyCAT; strict: full AL state machine with AL codes")
     parser.add_argument("--sii-output", type=Path, help="SII image of the output slave (position 0)")
@@ -39,13 +47,13 @@ def run(args: argparse.Namespace) -> int:
 
     app = args.app
     if app == "plant":
+        from cranecat.sim.runner import FIRMWARE_FILTER
+
+        from .firmware_lib import FirmwareBuildError, load
         try:
-            import cranecat.pdo  # noqa: F401
-            import cranecat.plant  # noqa: F401
-            import cranecat.sim.runner  # noqa: F401
-        except ImportError as exc:
-            print(f"cranecat-emu: plant models unavailable ({exc}); using --app loopback", file=sys.stderr)
-            app = "loopback"
+            load(FIRMWARE_FILTER[args.controller])      # a missing or stale build: say so now
+        except FirmwareBuildError as exc:
+            raise EmuStartError(str(exc)) from exc
     if args.eeprom_dir is not None:
         args.eeprom_dir.mkdir(parents=True, exist_ok=True)
     setup = PlantSetup(seed=args.seed, params_path=args.plant_params, scenario=args.scenario,

@@ -85,7 +85,7 @@ def status() -> str | None:
     """None when every variant is built from the current sources, else what is wrong."""
     missing = [v for v in VARIANT_DEFINES if not library_path(v).exists()]
     if missing or not _stamp_path().exists():
-        return "not built"
+        return "missing"
     if _stamp_path().read_text().strip() != digest():
         return "stale (firmware sources changed since the build)"
     return None
