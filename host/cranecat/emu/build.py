@@ -37,7 +37,7 @@ class EmulatedSegment:
     plant_setup: PlantSetup = PlantSetup()
 
     def restart_applications(self) -> None:
-        """Fresh firmware models and plant (initial pose, firmware time 0)."""
+        """Freshly booted firmware and plant (initial pose, firmware time 0)."""
         self.applications = build_applications(self.app_kind, list(SLAVE_KEYS), self.plant_setup)
 
     def flush_eeproms(self) -> None:

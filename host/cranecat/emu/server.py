@@ -47,7 +47,7 @@ class EmulatorServer:
         self.options = options
         self.ports = {esc.key: PdiPort(esc) for esc in self.segment.slaves}
         self._stop = False
-        self._app_epoch_s = time.monotonic()     # firmware models count time from their power-on
+        self._app_epoch_s = time.monotonic()     # the firmware counts time from its power-on
         self._pending_signals: list[int] = []
         self.selector = selectors.DefaultSelector()
 
@@ -192,7 +192,7 @@ class EmulatorServer:
                 self._log_frame(data, reply)
 
     def _after_restart(self) -> None:
-        """After `restart-apps`: the fresh firmware models count time from now."""
+        """After `restart-apps`: the rebooted firmware counts time from now."""
         self._app_epoch_s = time.monotonic()
         self._step_applications(self._app_epoch_s)
 
