@@ -31,7 +31,7 @@
 namespace {
 
 // Bumped whenever a signature below changes; the Python side refuses another value.
-const int kAbiVersion = 1;
+const int kAbiVersion = 2;
 // CPU time of one loop iteration beyond the modelled bus traffic (as the native tests).
 const uint32_t kRestOfLoopUs = 50;
 
@@ -53,6 +53,9 @@ struct Slave {
   virtual ~Slave() {}
   virtual void begin() = 0;
   virtual void poll() = 0;
+  // Completed sample sets that carry a new ToF range (input slave).
+  virtual uint32_t sets() const { return 0; }
+  uint32_t setOverheadUs = 0;                   // extra time after each such set
 
   emu::VirtualClock clock{0};
   emu::EmuBus bus;
@@ -78,6 +81,15 @@ struct InputSlave : Slave {
     app->begin();
   }
   void poll() override { app->poll(); }
+  uint32_t sets() const override {
+    if (!app) return 0;
+    if (app->cycles() != lastCycles_) {
+      lastCycles_ = app->cycles();
+      if (app->tx().health & CC_INPUT_SLAVE_TX_HEALTH_TOF_FRESH_MASK) ++freshSets_;
+    }
+    return freshSets_;
+  }
+  mutable uint32_t lastCycles_ = 0, freshSets_ = 0;
 
   emu::EmuTca9548a mux;
   emu::EmuAs5600 enc[3];
@@ -190,8 +202,10 @@ CCS_API uint32_t ccs_run_until_ns(Handle* h, uint64_t t_ns) {
   Slave* s = h->slave;
   uint32_t n = 0;
   while (s->clock.nanos() < t_ns) {
+    const uint32_t before = s->setOverheadUs ? s->sets() : 0;
     s->poll();
     s->bus.idle(kRestOfLoopUs);
+    if (s->setOverheadUs && s->sets() != before) s->bus.idle(s->setOverheadUs);
     ++n;
   }
   return n;
@@ -230,6 +244,11 @@ CCS_API void ccs_set_inputs(Handle* h, const uint16_t* encoder_raw, uint16_t tof
   in->imu.setAccelG(accel_g[0], accel_g[1], accel_g[2]);
   in->imu.setGyroDps(gyro_dps[0], gyro_dps[1], gyro_dps[2]);
 }
+
+// Time spent after every completed sample set with a new ToF range (e.g. a blocking debug
+// print): paces the input slave like a sketch whose every pass reads all sensors and then
+// does more than the firmware's loop.
+CCS_API void ccs_set_set_overhead_us(Handle* h, uint32_t us) { h->slave->setOverheadUs = us; }
 
 CCS_API void ccs_set_tof_measurement_us(Handle* h, uint32_t us) {
   if (h->kind == 0) asInput(h->slave)->tof.setMeasurementUs(us);

@@ -29,7 +29,7 @@ FIRMWARE = REPO_ROOT / "firmware"
 SHIM_DIR = FIRMWARE / "hostsim"
 OUT_DIR = REPO_ROOT / "build" / "hostsim"
 BUILD_COMMAND = "tools/env.sh python -m cranecat.emu.firmware_lib"
-ABI_VERSION = 1
+ABI_VERSION = 2
 # Input-slave builds: the cranecat complementary filter (default) and the seed's MA-32
 # (platformio.ini env input_slave_ma32).
 VARIANT_DEFINES = {"complementary": [], "ma32": ["-DCC_TILT_FILTER_MA32"]}
@@ -164,6 +164,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         "ccs_pram_writes": ([p], c.c_uint32),
         "ccs_set_inputs": ([p, u16p, c.c_uint16, c.POINTER(c.c_float), c.POINTER(c.c_float)], None),
         "ccs_set_tof_measurement_us": ([p, c.c_uint32], None),
+        "ccs_set_set_overhead_us": ([p, c.c_uint32], None),
         "ccs_pca_ticks": ([p, c.c_uint8, c.c_uint8, u16p], c.c_int),
         "ccs_output_first_channel": ([], c.c_uint8),
         "ccs_heartbeat_timeout_us": ([], c.c_uint32),

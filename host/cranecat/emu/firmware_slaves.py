@@ -23,6 +23,12 @@ PLANT_STEP_S = 0.001              # plant integration and sensor update period
 # calibration, first range) has been read and published.
 BOOT_S = 0.5
 
+# The seed comparison build (MA-32 tilt) runs at the seed sketch's pace: its loop printed
+# ~46 characters at 9600 baud per pass, ~20 Hz (seed-facts: Serial at 9600 baud); here that
+# print follows every completed sample set.
+SEED_PRINT_S = 46 * 10 / 9600
+SEED_PACED_VARIANTS = ("ma32",)
+
 # Device numbers of ccs_set_fault (firmware/hostsim/hostsim.cpp).
 INPUT_DEVICES = {"enc1": 0, "enc2": 1, "enc3": 2, "tof": 3, "imu": 4, "mux": 5}
 FAULT_ABSENT, FAULT_NACK = 0, 1
@@ -109,6 +115,8 @@ class FirmwareInputSlave(FirmwareSlave):
 
     def __init__(self, variant: str = "complementary", esc_memory: bytearray | None = None):
         super().__init__(variant, esc_memory)
+        if variant in SEED_PACED_VARIANTS:
+            self.lib.ccs_set_set_overhead_us(self.handle, int(SEED_PRINT_S * 1e6))
         self._raw = (ctypes.c_uint16 * 3)()
         self._accel = (ctypes.c_float * 3)()
         self._gyro = (ctypes.c_float * 3)()
