@@ -23,9 +23,9 @@ PLANT_STEP_S = 0.001              # plant integration and sensor update period
 # calibration, first range) has been read and published.
 BOOT_S = 0.5
 
-# The seed comparison build (MA-32 tilt) runs at the seed sketch's pace: its loop printed
-# ~46 characters at 9600 baud per pass, ~20 Hz (seed-facts: Serial at 9600 baud); here that
-# print follows every completed sample set.
+# The seed comparison build (MA-32 tilt) runs at the seed sketch's pace: each pass of its
+# loop read every sensor and printed ~46 characters at 9600 baud, ~20 Hz (seed-facts); here
+# that print follows every completed sample set that carries a new ToF range.
 SEED_PRINT_S = 46 * 10 / 9600
 SEED_PACED_VARIANTS = ("ma32",)
 
