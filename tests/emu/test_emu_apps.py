@@ -102,3 +102,17 @@ def test_plant_app_names_the_build_command_when_the_firmware_is_not_built(monkey
     monkeypatch.setattr(firmware_lib, "status", lambda: "missing")
     with pytest.raises(firmware_lib.FirmwareBuildError, match="python -m cranecat.emu.firmware_lib"):
         firmware_lib.load("complementary")
+
+
+@pytest.mark.parametrize("argv", [["sim", "--scenario", "path", "--duration", "0.1", "--no-plots"],
+                                  ["emu", "--iface", "lo"], ["demo", "--sim", "--duration", "0.1"]])
+def test_commands_stop_with_one_line_naming_the_build_command_on_a_stale_build(monkeypatch, capsys, tmp_path, argv):
+    from cranecat.cli.main import main
+    from cranecat.emu import firmware_lib
+    monkeypatch.setattr(firmware_lib, "_loaded", {})
+    monkeypatch.setattr(firmware_lib, "status", lambda: "stale (firmware sources changed since the build)")
+    monkeypatch.chdir(tmp_path)
+    code = main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code != 0 and len(err) == 1
+    assert "stale" in err[0] and "tools/env.sh python -m cranecat.emu.firmware_lib" in err[0]
