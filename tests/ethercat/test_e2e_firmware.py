@@ -79,6 +79,8 @@ def test_neutral_within_the_firmwares_heartbeat_timeout_after_the_heartbeat_stop
     seen = _run(bus, timeout_s + 0.3)
     assert not seen[0][1]["forced_neutral"]
     lost_at = next(t for t, tx in seen if tx["heartbeat_lost"])
+    print(f"[figure] heartbeat_lost {lost_at * 1000:.0f} ms after the heartbeat stopped "
+          f"(firmware timeout {timeout_s * 1000:.0f} ms, master cycle 10 ms)")
     assert all(not tx["heartbeat_lost"] for t, tx in seen if t < 0.5 * timeout_s)
     # detection happens at the firmware's timeout: not early, and late only by scheduling slack
     assert 0.5 * timeout_s <= lost_at <= timeout_s + 0.1, f"heartbeat_lost after {lost_at * 1000:.0f} ms"
