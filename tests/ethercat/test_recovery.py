@@ -149,14 +149,14 @@ def test_implausible_state_is_reported_and_not_acted_on():
     assert [e.what for e in sup.check()] == ["op"]
 
 
-def test_silent_segment_gets_no_writes_and_counts_from_the_second_lost_frame():
+def test_silent_segment_gets_no_writes_and_counts_from_the_third_lost_frame():
     a, b = FakeSlave("A"), FakeSlave("B")
     m = FakeMaster(a, b)
     sup = supervisor(m)
-    assert sup.segment_silent() == [] and sup.down == set()      # one lost frame: ride through
+    assert sup.segment_silent() == [] and sup.segment_silent() == [] and sup.down == set()  # late frames
     sup.frame_returned()
     assert not sup.silent
-    assert sup.segment_silent() == []
+    assert sup.segment_silent() == [] and sup.segment_silent() == []
     assert [e.what for e in sup.segment_silent()] == ["silent"]
     assert sup.down == {0, 1} and sup.declared_silent
     assert sup.segment_silent() == [] and m.reads == 0          # nothing read or written meanwhile

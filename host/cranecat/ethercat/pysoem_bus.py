@@ -243,7 +243,7 @@ class PysoemBus(Bus):
                 raise ValueError(f"{exp.key}: {len(data)} output bytes, mapped {exp.output_bytes}")
             master.slaves[exp.position].output = data
             written.append((exp.position, bytes(data)))
-        # A single lost frame may be a late one: the next still gets the full wait.
+        # A lost frame or two may be late ones: they still get the full wait.
         silent = self._supervisor is not None and self._supervisor.declared_silent
         timeout_us = self.options.probe_timeout_us if silent else self.options.receive_timeout_us
         self._rxq.drain()  # anything queued now answers an older request

@@ -34,9 +34,10 @@ RECONFIG_TIMEOUT_US = 2000
 
 _AL_STATES = frozenset(int(s) for s in AlState)
 SEGMENT = -1  # RecoveryEvent position of segment-wide events
-#: Consecutive lost frames after which the segment counts as silent (all slaves down). One
-#: lost frame is a late frame on a loaded host: the controller rides through it.
-SILENT_AFTER_LOST = 2
+#: Consecutive lost frames after which the segment counts as silent (all slaves down). One or
+#: two lost frames are late frames on a loaded host (the receive window covers them, and the
+#: slaves' 50 ms watchdog has not expired yet); three are a fault.
+SILENT_AFTER_LOST = 3
 
 
 def plausible_state(raw: int) -> bool:
@@ -71,7 +72,7 @@ class SlaveSupervisor:
 
     def segment_silent(self) -> list[RecoveryEvent]:
         """The cycle's frame did not return: nothing is sent but the next probe; from the
-        second lost frame on every slave's data are invalid."""
+        SILENT_AFTER_LOST-th lost frame in a row on every slave counts as down."""
         self.silent = True
         self._lost_frames += 1
         if self._lost_frames != SILENT_AFTER_LOST:
@@ -85,7 +86,7 @@ class SlaveSupervisor:
         return self.silent and self._lost_frames >= SILENT_AFTER_LOST
 
     def frame_returned(self) -> None:
-        """A cycle's frame came back. After a single lost frame nothing else is needed; a
+        """A cycle's frame came back. After a lost frame or two nothing else is needed; a
         silent segment stays `silent` until check() has read the states."""
         if self.silent and self._lost_frames < SILENT_AFTER_LOST:
             self.silent = False
