@@ -2,8 +2,7 @@
 # Idempotent set-up for a fresh Debian 12 machine (or this checkout's CI):
 #   1. Debian packages listed in tools/apt-packages.txt (only those missing),
 #   2. a virtualenv in .venv with the cranecat package (editable) and test tools,
-#   3. the control hot path compiled with Cython (optional; bit-identical to the Python),
-#   4. the offline PlatformIO core in .piocore (no PlatformIO registry needed).
+#   3. the offline PlatformIO core in .piocore (no PlatformIO registry needed).
 # Re-running is cheap: each step is skipped when already done.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,18 +33,11 @@ stamp=.venv/.cranecat-installed
 if [[ ! -f $stamp || host/pyproject.toml -nt $stamp ]]; then
   say "installing cranecat and its dependencies into .venv (pip)"
   .venv/bin/python -m pip install -q --upgrade pip >/dev/null
-  .venv/bin/python -m pip install -q -e 'host[test,speedups]'
+  .venv/bin/python -m pip install -q -e 'host[test]'
   touch "$stamp"
 fi
 
-# --- 3. Compiled control hot path (Cython; skipped when up to date) -----------
-# Optional: without it the same modules run as Python, ~25 % slower, bit-identical.
-if ! .venv/bin/python -m cranecat.speedups build 2>.venv/speedups.log | { grep -v "up to date" || true; } \
-    | sed 's/^/[setup] /' >&2; then
-  say "warning: compiling the control hot path failed (see .venv/speedups.log); running it as Python"
-fi
-
-# --- 4. Offline PlatformIO core ---------------------------------------------
+# --- 3. Offline PlatformIO core ---------------------------------------------
 if [[ -x tools/pio-offline/provision.sh ]]; then
   tools/pio-offline/provision.sh
 fi

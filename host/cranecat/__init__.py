@@ -7,7 +7,3 @@ __version__ = "0.1.0"
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_YAML = REPO_ROOT / "esi" / "slaves.yaml"
 
-# Compiled control hot path, when built from the current sources (see cranecat/speedups).
-from cranecat import speedups as _speedups  # noqa: E402
-
-_speedups.install()

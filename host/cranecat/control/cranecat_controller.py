@@ -243,7 +243,7 @@ class CranecatController:
             ref_s = frame_to_crane_xyz(*self.ref_f, self._tilt(rec)[0])
             self.heave_on = op.heave
             self.ref_f = crane_to_frame_xyz(*ref_s, self._tilt(rec)[0])
-        theta, theta_rate = self._tilt(rec) if self.heave_on else (0.0, 0.0)   # = self._tilt(rec)
+        theta, theta_rate = self._tilt(rec)
         path_mode = op.path_mode
         path = self.path
         if path_mode:
@@ -285,10 +285,8 @@ class CranecatController:
         except IKError:
             ik_ok = False             # hold the last reachable joint reference
             ff = (0.0, 0.0, 0.0)
-        # Tuples built element by element: cheaper than (*a, b) on the hot path.
-        held = self.q_ref
-        q_ref = (held[0], held[1], held[2], q4_ref)
-        w = self._joint_loop(q, q_ref, (ff[0], ff[1], ff[2], q4_ref_dot))
+        q_ref = (*self.q_ref, q4_ref)
+        w = self._joint_loop(q, q_ref, (*ff, q4_ref_dot))
         servo = cfg.servo
         rotator = self._rotator_neutral if sticks.right_x == 0.0 else rotator_pulse(sticks, servo)
         counts = [0, 0, rotator, 0, claw_pulse(op, servo), 0]
@@ -297,18 +295,14 @@ class CranecatController:
         extension = 0.0 if extension < 0.0 else 1.0 if extension > 1.0 else extension
         for (command_at, channel), w_j, q_j, ref_j in zip(self._valve_commands, w, q, q_ref):
             counts[channel] = command_at(w_j, extension, q_j, ref_j, dt)
-        # Positional, in field order (keyword arguments cost ~0.6 us per cycle here):
-        # counts, mode, q, pos, pos_ref, q_ref, u, tilt_deg, heave_active, path_running, ik_ok.
-        return ControlOutput(counts, AUTO, q, pos, ref_s, q_ref, w,
-                             math.degrees(theta) if theta else 0.0, self.heave_on,
-                             path.start_s is not None, ik_ok)
+        return ControlOutput(counts=counts, mode=AUTO, q=q, pos=pos, pos_ref=ref_s, q_ref=q_ref, u=w,
+                             tilt_deg=math.degrees(theta) if theta else 0.0, heave_active=self.heave_on,
+                             path_running=path.start_s is not None, ik_ok=ik_ok)
 
     def _joint_loop(self, q, q_ref, feed_forward) -> list[float]:
         dt = self.dt
         integral = self.integral
         w = []
-        append = w.append
-        # zip over the 4 joints: no per-joint indexing of q, q_ref, feed_forward (hot path).
         for j, (kp, ki, bound, limit, lo, hi), q_j, ref_j, ff_j in zip(
                 range(4), self._joint_gains, q, q_ref, feed_forward):
             e = ref_j - q_j
@@ -325,7 +319,7 @@ class CranecatController:
                 command = limit
             elif command < -limit:
                 command = -limit
-            append(command)
+            w.append(command)
         self.w_last = w
         return w
 

@@ -22,13 +22,11 @@ def solve(target: tuple[float, float, float], q: tuple[float, float, float, floa
     `solver` = inverse_fast (the seed's Newton from the measured joints, default) or
     inverse_nearest_fast (closed form, nearest branch: the same point, exact and faster).
     """
-    # Called every control cycle: plain positional arguments (no * unpacking) and _near inlined.
     x, y, z = target
-    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
+    q1, q2, q3, q4 = q
     try:
         solution = solver(x, y, z, q1, q2, q3, q4)
-        if (abs(solution[0] - q1) <= MAX_BRANCH_JUMP_RAD and abs(solution[1] - q2) <= MAX_BRANCH_JUMP_RAD
-                and abs(solution[2] - q3) <= MAX_BRANCH_JUMP_RAD):     # = _near(solution, q)
+        if _near(solution, q):
             return solution, True
     except IKError:
         pass
@@ -44,8 +42,8 @@ def solve(target: tuple[float, float, float], q: tuple[float, float, float, floa
 
 
 def _near(solution, q) -> bool:
-    return (abs(solution[0] - q[0]) <= MAX_BRANCH_JUMP_RAD and abs(solution[1] - q[1]) <= MAX_BRANCH_JUMP_RAD
-            and abs(solution[2] - q[2]) <= MAX_BRANCH_JUMP_RAD)
+    """Every joint of `solution` within MAX_BRANCH_JUMP_RAD of the measured one."""
+    return all(abs(s - m) <= MAX_BRANCH_JUMP_RAD for s, m in zip(solution, q[:3]))
 
 
 def _toward_reach(target, q4: float):
