@@ -38,4 +38,4 @@ def test_bad_input_is_a_clean_error(tmp_path, capsys):
     assert "cranecat: error:" in err and "missing section [valve.slew]" in err and "Traceback" not in err
     assert main(["sim", "--scenario", "path", "--controller", "seed", "--out", str(tmp_path),
                  "--config", str(tmp_path / "missing.toml")]) == 2
-    assert "cannot read config" in capsys.readouterr().err
+    assert "cannot read controller config" in capsys.readouterr().err

@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 
 from cranecat.cli.main import CliError
+from cranecat.cli.summary import DEFAULT_MAX_BUS_ERRORS, print_summary
 
 DEFAULT_OUT = Path("out/demo")
 SCENARIO = "heave"
@@ -26,6 +27,9 @@ def register(subparsers, summary: str) -> None:
     p.add_argument("--sim", action="store_true", help="skip the EtherCAT stack: in-process simulation only")
     p.add_argument("--rt-priority", type=int, default=40, metavar="PRIO",
                    help="SCHED_FIFO priority of master (PRIO) and emulator (PRIO-1), default 40; 0 = normal")
+    p.add_argument("--max-bus-errors", type=int, default=DEFAULT_MAX_BUS_ERRORS, metavar="N",
+                   help=f"exit 3 (bus fault) when more than N cycles had a wrong working counter "
+                        f"(default {DEFAULT_MAX_BUS_ERRORS})")
     p.set_defaults(func=run)
 
 
@@ -45,30 +49,14 @@ def run_simulation(args: argparse.Namespace, why: str) -> int:
                       progress=progress_printer("simulation"))
     files = write_files(result.log, result.scenario,
                         {**result.summary, "transport": "in-process simulation"}, args.out)
-    _report(result.summary, None, files, args.out)
+    print_summary(result.summary, transport="in-process simulation", basis="true tool point", files=files)
     return 0
 
 
-def _report(summary: dict, bus, files: list[Path], out: Path) -> None:
-    track = summary.get("tracking_error") or {}
-    task = summary.get("task_error") or {}
-    if task:
-        # Over EtherCAT only the measured tool point exists; the simulator also knows the true one.
-        basis = "true tool point" if bus is None else "measured tool point"
-        print(f"  hold-point error (ground frame, {basis}): rms {task['rms_m']['overall'] * 1000:.1f} mm, "
-              f"max {task['max_m']['overall'] * 1000:.1f} mm")
-    if track.get("samples"):
-        print(f"  tracking error (reference - measured): rms {track['rms_m']['overall'] * 1000:.2f} mm, "
-              f"max {track['max_m']['overall'] * 1000:.2f} mm")
-    if bus is not None:
-        for line in bus.lines():
-            print(f"  {line}")
-    print(f"results in {out.resolve()}/:")
-    for f in files:
-        print(f"  {f.name}")
-
-
 def run(args: argparse.Namespace) -> int:
+    from .run import validate
+
+    validate(args)
     from cranecat.ethercat.netns import namespace_support
 
     if args.sim:
@@ -82,9 +70,9 @@ def run(args: argparse.Namespace) -> int:
     from cranecat.ethercat.netns import NamespaceError
     from cranecat.ethercat.session import run_session
 
-    from .run import progress_printer
-
     from cranecat.ethercat.realtime import set_fifo
+
+    from .run import progress_printer, report
 
     period_s = args.period_ms / 1000.0
     try:
@@ -104,9 +92,5 @@ def run(args: argparse.Namespace) -> int:
     except NamespaceError as exc:
         return run_simulation(args, f"cannot create a network namespace ({exc})")
     except (EmulatorError, EtherCatError) as exc:
-        raise CliError(f"EtherCAT demo failed: {exc}", 1) from None
-    print(f"cranecat demo: {len(result.log)} cycles of '{result.scenario.name}' through the real master")
-    _report(result.summary, result.bus, result.files, args.out)
-    for event in result.events:
-        print(f"  {event}")
-    return 0
+        raise CliError(f"EtherCAT demo failed: {exc}", exc.exit_code) from None
+    return report(result, "EtherCAT, emulated segment", args.max_bus_errors)

@@ -5,8 +5,10 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
 from cranecat.cli.main import CliError
+from cranecat.cli.paths import output_file, positive_seconds
 
 EPILOG = """\
 examples:
@@ -45,6 +47,13 @@ def _check_args(args) -> None:
         raise CliError(f"--rate must be 0..50 Hz, not {args.rate}")
     if args.timeout <= 0:
         raise CliError("--timeout must be positive")
+    positive_seconds(args.duration)
+    if args.record:
+        output_file(Path(args.record), "record file")
+    # A device path that does not exist fails now, not as a view waiting for it forever
+    # (pyserial URLs such as socket:// or loop:// are not paths).
+    if args.port is not None and "://" not in args.port and not Path(args.port).exists():
+        raise CliError(f"cannot open serial port {args.port}: it does not exist", 1)
 
 
 def _make_session(args):
@@ -76,10 +85,10 @@ def _make_session(args):
         except OSError as exc:
             raise CliError(str(exc), 1) from None
     session = DiagSession(link, recorder=recorder, requests=tuple(requests))
-    if not link.connect():
-        if args.port is not None and (args.once or args.identify):
-            session.close()
-            raise CliError(f"cannot open {link.detail}", 1)
+    if not link.connect() and args.port is not None:
+        # A port named on the command line must open; an auto-detected one may come back.
+        session.close()
+        raise CliError(f"cannot open {link.detail}", 1)
     return session
 
 
@@ -182,6 +191,8 @@ def _live(args, session) -> int:
     if session.recorder is not None:
         print(f"cranecat diag: recorded {session.recorder.rows} rows to {session.recorder.path}, "
               f"{session.recorder.events} events to {session.recorder.events_file}", file=sys.stderr)
+    if session.link.connects == 0:
+        raise CliError(f"never connected to a slave ({session.link.detail or 'no port'})", 1)
     return 0
 
 

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from cranecat.cli.main import CliError
+from cranecat.cli.paths import output_file
 
 
 def register(subparsers, summary: str) -> None:
@@ -38,12 +39,20 @@ def register(subparsers, summary: str) -> None:
 
 
 class _ProgressBar:
+    """A live bar on a terminal; in a log (stderr not a terminal) one line when done, no '\\r'."""
+
     def __init__(self, label: str, enabled: bool):
         self.label = label
         self.enabled = enabled
+        self.live = sys.stderr.isatty()
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled:
+            return
+        if not self.live:
+            if done >= total:
+                sys.stderr.write(f"{self.label}: {done}/{total} B\n")
+                sys.stderr.flush()
             return
         width = 30
         filled = width * done // max(total, 1)
@@ -67,6 +76,10 @@ def run(args: argparse.Namespace) -> int:
     from cranecat.ethercat import eeprom as sii
     from cranecat.ethercat.pysoem_bus import PysoemBus
 
+    if args.slave < 1:
+        raise CliError(f"--slave must be 1 or more (1 = first slave after the master), got {args.slave}")
+    if args.action == "read" and args.file is not None:
+        output_file(args.file, "image file")
     position = args.slave - 1
     expected = _expected_for(position)
     image = None

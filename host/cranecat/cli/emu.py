@@ -12,9 +12,6 @@ def register(subparsers, summary: str) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from cranecat.cli.main import CliError
-    from cranecat.emu.cli_args import EmuStartError, run
-    try:
-        return run(args)
-    except EmuStartError as exc:
-        raise CliError(str(exc)) from exc
+    from cranecat.emu.cli_args import run
+
+    return run(args)     # EmuStartError is a CranecatError: main() prints it

@@ -2,13 +2,16 @@
 
 Each sub-command lives in its own module under cranecat.cli and exposes
 `register(subparsers)`; it sets `func` on its parser. The function returns an exit code.
-Errors meant for the user are raised as CliError and printed without a traceback.
+Every error meant for the user is a cranecat.errors.CranecatError: main() prints it as one
+line on stderr and exits with its `exit_code` (table in cranecat/errors.py and docs/cli.md).
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import sys
+
+from cranecat.errors import EXIT_INTERRUPTED, EXIT_IO, CranecatError
 
 # (module, one-line summary) — modules are imported lazily so a broken optional
 # dependency of one command does not take the whole CLI down.
@@ -24,12 +27,18 @@ COMMANDS = [
 ]
 
 
-class CliError(Exception):
-    """A user-facing error: message printed as 'cranecat: error: ...', exit code `code`."""
+class CliError(CranecatError):
+    """A user-facing error raised by a command module, with its exit code (default 2: usage)."""
 
     def __init__(self, message: str, code: int = 2):
         super().__init__(message)
-        self.code = code
+        self.exit_code = code
+
+
+def one_line(message: str) -> str:
+    """An error message as a single line (multi-line details joined with '; ')."""
+    parts = [part.strip() for part in str(message).splitlines() if part.strip()]
+    return "; ".join(parts) or "unknown error"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -60,12 +69,17 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return int(args.func(args) or 0)
-    except CliError as exc:
-        print(f"cranecat: error: {exc}", file=sys.stderr)
-        return exc.code
+    except CranecatError as exc:
+        print(f"cranecat: error: {one_line(str(exc))}", file=sys.stderr)
+        return exc.exit_code
+    except OSError as exc:
+        # A file, port or interface the command could not use: an I/O error, not a bug.
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"cranecat: error:{where} {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_IO
     except KeyboardInterrupt:
         print("cranecat: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -6,6 +6,8 @@ import sys
 from pathlib import Path
 
 from cranecat.cli.main import CliError
+from cranecat.cli.paths import input_file, output_dir, positive_seconds
+from cranecat.cli.summary import DEFAULT_MAX_BUS_ERRORS, check_bus_faults, print_summary
 
 
 def register(subparsers, summary: str) -> None:
@@ -25,7 +27,14 @@ def register(subparsers, summary: str) -> None:
     p.add_argument("--watchdog-ms", type=float, default=50.0,
                    help="process-data watchdog of the slaves (default 50 ms)")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: the scenario's length)")
-    p.add_argument("--out", type=Path, metavar="DIR", help="write log.csv, summary.json and plots here")
+    p.add_argument("--config", type=Path, metavar="TOML",
+                   help="controller config TOML (default: the packaged one for --controller), as in `cranecat sim`")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="write SCENARIO_CONTROLLER.csv, SCENARIO_CONTROLLER_summary.json (with the bus figures) "
+                        "and the plots here, named as `cranecat sim` names them")
+    p.add_argument("--max-bus-errors", type=int, default=DEFAULT_MAX_BUS_ERRORS, metavar="N",
+                   help=f"exit 3 (bus fault) when more than N cycles had a wrong working counter "
+                        f"(default {DEFAULT_MAX_BUS_ERRORS})")
     p.add_argument("--rt-priority", type=int, default=0, metavar="PRIO",
                    help="run the master at SCHED_FIFO priority PRIO (1..99, needs root); 0 = normal (default)")
     p.add_argument("--netns", metavar="NAME", help=argparse.SUPPRESS)  # master socket in a namespace (demo/tests)
@@ -46,46 +55,44 @@ def progress_printer(label: str):
     return show
 
 
-def print_result(result) -> None:
-    bus = result.bus
-    for line in bus.lines():
-        print(f"  {line}")
-    for event in result.events:
-        print(f"  {event}")
-    track = result.summary.get("tracking_error") or {}
-    rms, mx = track.get("rms_m", {}), track.get("max_m", {})
-    if rms.get("overall") is not None:
-        print(f"  tracking error (reference - measured, Auto): rms {rms['overall'] * 1000:.2f} mm, "
-              f"max {mx['overall'] * 1000:.2f} mm over {track.get('samples')} cycles")
-    task = result.summary.get("task_error")
-    if task:
-        print(f"  task error (ground frame, measured): rms {task['rms_m']['overall'] * 1000:.2f} mm, "
-              f"max {task['max_m']['overall'] * 1000:.2f} mm")
-
-
-def run(args: argparse.Namespace) -> int:
-    from cranecat.ethercat import EtherCatError
-    from cranecat.ethercat.session import run_session
-
+def validate(args: argparse.Namespace) -> None:
+    """Every argument and path of `run` (and `demo`), before anything opens or runs."""
     if not 0.2 <= args.period_ms <= 1000:
         raise CliError(f"--period-ms {args.period_ms:g} outside 0.2 .. 1000", 2)
     if not 0 <= args.rt_priority <= 99:
         raise CliError("--rt-priority must be 0 (off) or 1..99", 2)
-    if args.watchdog_ms < 3 * args.period_ms:
+    if getattr(args, "watchdog_ms", None) is not None and args.watchdog_ms < 3 * args.period_ms:
         raise CliError(f"--watchdog-ms must be at least 3 periods ({3 * args.period_ms:g} ms)", 2)
-    try:
-        result = run_session(
-            args.iface, mode=args.mode, heave=args.heave, period_s=args.period_ms / 1000.0,
-            controller=args.controller, duration_s=args.duration, watchdog_ms=args.watchdog_ms,
-            joystick=args.joystick, netns=args.netns, out_dir=args.out, rt_priority=args.rt_priority,
-            progress=progress_printer(f"{args.mode}{' + heave' if args.heave else ''} on {args.iface}"),
-        )
-    except EtherCatError as exc:
-        raise CliError(str(exc), 1) from None
-    except OSError as exc:  # joystick device
-        raise CliError(str(exc), 2) from None
-    print(f"session {result.scenario.name} on {args.iface}: {len(result.log)} cycles")
-    print_result(result)
-    if result.files:
-        print(f"wrote {', '.join(str(p) for p in result.files)}")
+    if args.max_bus_errors < 0:
+        raise CliError(f"--max-bus-errors must be 0 or more, got {args.max_bus_errors}", 2)
+    positive_seconds(args.duration)
+    if getattr(args, "config", None) is not None:
+        input_file(args.config, "controller config")
+    if getattr(args, "joystick", None) is not None and not Path(args.joystick).exists():
+        raise CliError(f"joystick device {args.joystick} does not exist", 1)
+    if args.out is not None:
+        output_dir(args.out)
+
+
+def report(result, transport: str, max_bus_errors: int) -> int:
+    """The summary in the shared layout; BusFault (exit 3) over the bus-error threshold."""
+    print_summary(result.summary, transport=transport, basis="measured tool point", bus=result.bus,
+                  events=result.events, files=result.files)
+    check_bus_faults(result.bus, max_bus_errors)
     return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    validate(args)
+    from cranecat.ethercat.session import run_session
+
+    # EtherCatError and friends are CranecatErrors with their own exit codes (main() prints
+    # them): no interface 1, segment mismatch / no OP 3, bad config 2.
+    result = run_session(
+        args.iface, mode=args.mode, heave=args.heave, period_s=args.period_ms / 1000.0,
+        controller=args.controller, config=args.config, duration_s=args.duration,
+        watchdog_ms=args.watchdog_ms, joystick=args.joystick, netns=args.netns, out_dir=args.out,
+        rt_priority=args.rt_priority,
+        progress=progress_printer(f"{args.mode}{' + heave' if args.heave else ''} on {args.iface}"),
+    )
+    return report(result, f"EtherCAT on {args.iface}", args.max_bus_errors)

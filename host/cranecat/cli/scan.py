@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import argparse
 
-from cranecat.cli.main import CliError
-
 
 def register(subparsers, summary: str) -> None:
     p = subparsers.add_parser("scan", help=summary, description=summary + ".")
@@ -16,6 +14,11 @@ def register(subparsers, summary: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import struct
+
+    import pysoem
+
+    from cranecat.esi.sii import SiiError
     from cranecat.ethercat import EtherCatError, describe_al_status, expected_segment, state_name
     from cranecat.ethercat.pysoem_bus import PysoemBus
     from cranecat.ethercat.segment import identity_problems, size_problems
@@ -23,28 +26,23 @@ def run(args: argparse.Namespace) -> int:
 
     expected = expected_segment()
     bus = PysoemBus(args.iface)
+    bus.open()              # InterfaceError (exit 1) goes to main()
     try:
-        bus.open()
-    except EtherCatError as exc:
-        raise CliError(str(exc), 2) from None
-    try:
-        try:
-            found = bus.scan()
-        except EtherCatError as exc:
-            raise CliError(str(exc), 1) from None
+        found = bus.scan()      # NoSlavesError (exit 3)
         print(f"{len(found)} slave(s) on {args.iface}:")
         summaries = {}
         if not args.no_sii:
             for s in found:
                 try:
                     summaries[s.position] = read_summary(bus.slave(s.position)).describe()
-                except Exception as exc:  # a broken SII is a finding, not a crash
+                except (EtherCatError, SiiError, pysoem.EepromError, pysoem.WkcError, struct.error) as exc:
+                    # a broken SII is a finding, not a crash
                     summaries[s.position] = f"SII unreadable: {exc}"
         problems = identity_problems(expected, found)
         if not args.no_map and not problems:
             try:
                 found = bus.map_pdos()
-            except Exception as exc:
+            except (EtherCatError, pysoem.ConfigMapError, pysoem.WkcError) as exc:
                 problems.append(f"PDO mapping failed: {exc}")
             problems += size_problems(expected, found)
         for s in found:

@@ -6,6 +6,8 @@ import sys
 from pathlib import Path
 
 from cranecat.cli.main import CliError
+from cranecat.cli.paths import input_file, output_dir, positive_seconds
+from cranecat.cli.summary import finite, print_summary
 
 DT_CHOICES = (0.01, 0.001)
 
@@ -49,51 +51,36 @@ LONG_RUN_S = 10.0     # simulated seconds above which progress is shown
 
 
 def run(args) -> int:
-    from cranecat.control import ConfigError
-    from cranecat.plant import PlantParamsError
+    # Every argument and path is checked before the (slow) imports and the run.
+    if not any(abs(args.dt - d) < 1e-12 for d in DT_CHOICES):
+        raise CliError(f"--dt must be 0.01 or 0.001, got {args.dt}")
+    positive_seconds(args.duration)
+    if args.plant is not None:
+        input_file(args.plant, "plant parameter file")
+    if args.config is not None:
+        input_file(args.config, "controller config")
+    output_dir(args.out)
+
     from cranecat.sim.plots import write_plots
     from cranecat.sim.runner import simulate
 
-    if not any(abs(args.dt - d) < 1e-12 for d in DT_CHOICES):
-        raise CliError(f"--dt must be 0.01 or 0.001, got {args.dt}")
-    if args.duration is not None and args.duration <= 0:
-        raise CliError(f"--duration must be positive, got {args.duration}")
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CliError(f"cannot create output directory {args.out}: {exc.strerror}") from exc
-    try:
-        result = simulate(args.scenario, args.controller, dt=args.dt, plant=args.plant, config=args.config,
-                          duration_s=args.duration, seed=args.seed,
-                          progress=_Progress() if (args.duration or LONG_RUN_S + 1) > LONG_RUN_S else None)
-    except (ConfigError, PlantParamsError) as exc:
-        raise CliError(str(exc)) from exc
+    # ConfigError / PlantParamsError are CranecatErrors (exit 2): main() prints them.
+    result = simulate(args.scenario, args.controller, dt=args.dt, plant=args.plant, config=args.config,
+                      duration_s=args.duration, seed=args.seed,
+                      progress=_Progress() if (args.duration or LONG_RUN_S + 1) > LONG_RUN_S else None)
+    args.out.mkdir(parents=True, exist_ok=True)
     stem = f"{args.scenario}_{args.controller}"
     csv_path = args.out / f"{stem}.csv"
     result.log.write_csv(csv_path)
     files = [csv_path]
     if not args.no_plots:
         files += write_plots(result.log, result.scenario, args.out)
-    summary = dict(result.summary, files=[str(f) for f in files])
-    (args.out / f"{stem}_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    summary_path = args.out / f"{stem}_summary.json"
+    summary = dict(result.summary, files=[str(f) for f in [*files, summary_path]])
+    summary_path.write_text(json.dumps(finite(summary), indent=2) + "\n")
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json.dumps(finite(summary), indent=2))
     else:
-        _print_summary(summary)
+        print_summary(summary, transport="in-process simulation", basis="true tool point",
+                      files=summary["files"])
     return 0
-
-
-def _print_summary(summary: dict) -> None:
-    print(f"{summary['controller']} controller, scenario {summary['scenario']}, "
-          f"{summary['cycles']} cycles at {summary['dt'] * 1000:g} ms ({summary['duration_s']:.1f} s)")
-    for label, key in (("task error (ground truth)", "task_error"), ("tracking error (ref - measured)", "tracking_error")):
-        stats = summary.get(key)
-        if not stats:
-            continue
-        print(f"  {label}:")
-        print(f"    {'':8}{'x':>9}{'y':>9}{'z':>9}{'overall':>9}  [mm]")
-        for name in ("max_m", "rms_m"):
-            row = stats[name]
-            print(f"    {name[:-2]:8}" + "".join(f"{row[a] * 1000:9.2f}" for a in ("x", "y", "z", "overall")))
-    for f in summary["files"]:
-        print(f"  wrote {f}")

@@ -1,6 +1,7 @@
 """Controller configuration: one TOML file holds every gain and limit, validated on load."""
 from __future__ import annotations
 
+from cranecat.errors import InputError
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -13,7 +14,7 @@ JOYSTICK_AXES = ("left_x", "left_y", "right_x", "right_y")
 SERVO_MAPPED = ("slew", "jib", "rotator", "boom", "telescope")
 
 
-class ConfigError(ValueError):
+class ConfigError(InputError, ValueError):
     """Invalid controller configuration; the message names the file and the key."""
 
 

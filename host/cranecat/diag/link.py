@@ -4,6 +4,7 @@ Works with real ports, pty paths and pyserial URLs (loop://, socket://, ...).
 """
 from __future__ import annotations
 
+from cranecat.errors import DeviceIOError
 import time
 from dataclasses import dataclass
 from typing import Callable, Iterable
@@ -24,7 +25,7 @@ KNOWN_USB = (
 PROBE_BAUDS = (115200, 9600, 57600, 38400, 19200, 230400)
 
 
-class DiagLinkError(Exception):
+class DiagLinkError(DeviceIOError):
     """Problem the user must fix (no port found, port cannot be opened)."""
 
 

@@ -4,6 +4,7 @@ Pure functions, no I/O. The firmware counterpart is firmware/lib/diag/diag_forma
 """
 from __future__ import annotations
 
+from cranecat.errors import InputError
 import re
 from dataclasses import dataclass, field
 
@@ -18,7 +19,7 @@ _KEY_RE = re.compile(r"[a-z0-9_]+\Z")
 _TAG_RE = re.compile(r"[A-Z][A-Z0-9]{0,7}\Z")
 
 
-class LineError(ValueError):
+class LineError(InputError, ValueError):
     """A framed line that is not valid; `kind` is the counter it belongs to."""
 
     def __init__(self, kind: str, message: str):

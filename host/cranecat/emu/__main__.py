@@ -16,7 +16,7 @@ def main(argv: list[str] | None = None) -> int:
         return run(args)
     except EmuStartError as exc:
         print(f"cranecat-emu: error: {exc}", file=sys.stderr)
-        return 2
+        return exc.exit_code
 
 
 if __name__ == "__main__":

@@ -1,13 +1,18 @@
 """Argument parsing and start-up shared by `cranecat emu` and `python -m cranecat.emu`."""
 from __future__ import annotations
 
+from cranecat.errors import EXIT_INPUT, EXIT_IO, CranecatError
 import argparse
 import sys
 from pathlib import Path
 
 
-class EmuStartError(Exception):
+class EmuStartError(CranecatError):
     """Start-up problem meant for the user (bad interface, missing image, ...)."""
+
+    def __init__(self, message: str, exit_code: int = EXIT_IO):
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -54,8 +59,10 @@ def run(args: argparse.Namespace) -> int:
         emulated = build_segment(app=app, strict=args.al_mode == "strict",
                                  sii_paths={"output_slave": args.sii_output, "input_slave": args.sii_input},
                                  eeprom_dir=args.eeprom_dir, plant_setup=setup)
-    except (FileNotFoundError, ValueError) as exc:
+    except OSError as exc:
         raise EmuStartError(str(exc)) from exc
+    except ValueError as exc:
+        raise EmuStartError(str(exc), EXIT_INPUT) from exc
     options = ServerOptions(iface=args.iface, control_path=args.control, ready_file=args.ready_file,
                             app_period_s=args.app_period_ms / 1000.0, verbose=args.verbose,
                             realtime_priority=args.rt_priority)

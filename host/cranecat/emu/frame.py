@@ -5,6 +5,7 @@ length, bit 14 circulated, bit 15 more datagrams follow) IRQ(2) data(length) WKC
 """
 from __future__ import annotations
 
+from cranecat.errors import InputError
 import struct
 from dataclasses import dataclass
 
@@ -25,7 +26,7 @@ COMMAND_NAMES = ("NOP", "APRD", "APWR", "APRW", "FPRD", "FPWR", "FPRW", "BRD", "
                  "LRD", "LWR", "LRW", "ARMW", "FRMW")
 
 
-class FrameError(ValueError):
+class FrameError(InputError, ValueError):
     """Malformed EtherCAT frame (dropped, as a real ESC would)."""
 
 

@@ -6,6 +6,7 @@ the ESC model needs no locks and a frame always sees a consistent process image.
 """
 from __future__ import annotations
 
+from cranecat.errors import DeviceIOError
 import gc
 import os
 import selectors
@@ -21,7 +22,7 @@ from .apps import PdiPort
 from .build import EmulatedSegment
 from .frame import ETHERTYPE_ECAT, SOURCE_MAC_RETURNED
 
-class ControlSocketError(OSError):
+class ControlSocketError(DeviceIOError, OSError):
     """The --control socket could not be created."""
 
 

@@ -11,6 +11,7 @@ siiscan) and the emulated ESC (cranecat.emu.sii, `parse(..., lenient=True)`) use
 """
 from __future__ import annotations
 
+from cranecat.errors import InputError
 import struct
 from dataclasses import dataclass, field
 
@@ -36,7 +37,7 @@ _PDO_ENTRY = struct.Struct("<HBBBBH")     # index, subindex, name idx, data type
 _DC = struct.Struct("<IIIhHhBB4x")        # cycle0, shift0, shift1, sync1 factor, assign, sync0 factor, name, desc
 
 
-class SiiError(ValueError):
+class SiiError(InputError, ValueError):
     """An image that is not a valid SII (truncated category, bad size, ...)."""
 
 

@@ -336,6 +336,9 @@ def _dc(m: YMap, ctx: _Ctx) -> tuple[DcOpMode, ...]:
     return tuple(modes)
 
 
+MAX_PDO_ENTRIES = 255
+
+
 def _pdo(value: Any, ctx: _Ctx, direction: str) -> Pdo:
     m = _mapping(value, ctx, {"index", "name", "sm", "object", "entries", "fixed", "mandatory"},
                  {"index", "name", "sm", "object", "entries"})
@@ -350,11 +353,16 @@ def _pdo(value: Any, ctx: _Ctx, direction: str) -> Pdo:
         entry = _entry(item, ectx.child(items, i), offset, names)
         entries.append(entry)
         offset += entry.size
-    return Pdo(
+    pdo = Pdo(
         direction=direction, index=index, name=_sii_text(m, "name", ctx),
         sm=_int(m, "sm", ctx, 0, 15), object_index=_int(m, "object", ctx, 1, 0xFFFF),
         entries=tuple(entries), fixed=_bool(m, "fixed", ctx, True), mandatory=_bool(m, "mandatory", ctx, True),
     )
+    mapped = len(pdo.wire_entries())
+    if mapped > MAX_PDO_ENTRIES:      # the SII PDO category counts its entries in one byte
+        raise ectx.error(f"{mapped} mapped entries (bit fields and gaps included); "
+                         f"an SII PDO holds at most {MAX_PDO_ENTRIES}")
+    return pdo
 
 
 def _claim_name(name: str, names: dict[str, str], ctx: _Ctx) -> None:

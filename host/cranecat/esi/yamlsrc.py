@@ -7,13 +7,14 @@ keep the last one).
 """
 from __future__ import annotations
 
+from cranecat.errors import InputError
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 
-class SpecError(Exception):
+class SpecError(InputError):
     """Bad generator input; str() is `file:line: message`."""
 
     def __init__(self, message: str, file: str | Path | None = None, line: int | None = None):

@@ -7,6 +7,8 @@ the CRC-8 in byte 14. The layout itself is cranecat.esi.sii's.
 """
 from __future__ import annotations
 
+import struct
+
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,7 +57,7 @@ def _sii_name(image: bytes) -> str | None:
         if parsed.general is None:
             return None
         return parsed.string(parsed.general.name_idx) or None
-    except Exception:  # an unparsable image still has an identity to show
+    except (sii.SiiError, struct.error, IndexError, UnicodeDecodeError):  # an unparsable image still has an identity
         return None
 
 

@@ -1,6 +1,7 @@
 """Start and stop `cranecat emu` (E1's emulated segment) inside a veth namespace."""
 from __future__ import annotations
 
+from cranecat.errors import DeviceIOError
 import contextlib
 import os
 import selectors
@@ -19,7 +20,7 @@ from .netns import VethSegment, veth_segment
 READY_PREFIX = "cranecat-emu ready"
 
 
-class EmulatorError(RuntimeError):
+class EmulatorError(DeviceIOError, RuntimeError):
     """The emulator did not start or its control socket failed."""
 
 

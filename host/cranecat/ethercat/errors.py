@@ -1,15 +1,18 @@
 """Errors raised by the EtherCAT transport. Every message names the slave and the values."""
 from __future__ import annotations
 
+from cranecat.errors import BusFault, EXIT_IO
 from collections.abc import Sequence
 
 
-class EtherCatError(Exception):
+class EtherCatError(BusFault):
     """Base class of every transport error."""
 
 
 class InterfaceError(EtherCatError):
     """The network interface cannot be opened (missing, or no raw-socket permission)."""
+
+    exit_code = EXIT_IO
 
 
 class NoSlavesError(EtherCatError):
@@ -42,3 +45,5 @@ class NotConfiguredError(EtherCatError):
 
 class EepromError(EtherCatError):
     """An SII EEPROM access failed or the image is unsuitable."""
+
+    exit_code = EXIT_IO

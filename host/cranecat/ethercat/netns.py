@@ -6,6 +6,7 @@ enters the namespace with setns(2) (`entered`) or runs under `ip netns exec`.
 """
 from __future__ import annotations
 
+from cranecat.errors import DeviceIOError
 import contextlib
 import ctypes
 import ctypes.util
@@ -20,7 +21,7 @@ CLONE_NEWNET = 0x40000000
 NETNS_DIR = "/var/run/netns"
 
 
-class NamespaceError(RuntimeError):
+class NamespaceError(DeviceIOError, RuntimeError):
     """The namespace or veth pair could not be created (usually: not root)."""
 
 

@@ -91,7 +91,7 @@ def _finite(value):
 
 
 def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s: float = 0.01,
-                controller: str = "cranecat", duration_s: float | None = None,
+                controller: str = "cranecat", config: Path | None = None, duration_s: float | None = None,
                 watchdog_ms: float = 50.0, joystick: str | None = None, netns: str | None = None,
                 out_dir: Path | None = None, progress: Callable[[float, float], None] | None = None,
                 on_event: Callable | None = None, rt_priority: int | None = None) -> SessionResult:
@@ -99,7 +99,7 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
     from cranecat.sim.log import summary as sim_summary
     from cranecat.sim.loop import run_loop
 
-    config = ControlConfig.load(None, controller)
+    config = ControlConfig.load(config, controller)
     ctrl = make_controller(controller, config, dt=period_s)
     device = None
     if joystick:

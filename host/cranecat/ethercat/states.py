@@ -31,7 +31,7 @@ def al_status_text(code: int) -> str:
         import pysoem
 
         text = pysoem.al_status_code_to_string(code)
-    except Exception:  # pysoem missing or code unknown to it
+    except (ImportError, TypeError, ValueError, OverflowError):  # pysoem missing or code not 16-bit
         text = AL_STATUS_TEXT.get(code, "unknown AL status code")
     return text
 

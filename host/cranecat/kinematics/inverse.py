@@ -30,6 +30,7 @@ NaN.  Joint ranges are not enforced here - the controller's end stops handle the
 """
 from __future__ import annotations
 
+from cranecat.errors import InputError
 import math
 from typing import Sequence
 
@@ -49,7 +50,7 @@ _remainder = math.remainder
 _isfinite = math.isfinite
 
 
-class IKError(ValueError):
+class IKError(InputError, ValueError):
     """Inverse kinematics has no usable answer."""
 
 

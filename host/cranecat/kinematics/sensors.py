@@ -7,6 +7,7 @@
 """
 from __future__ import annotations
 
+from cranecat.errors import InputError
 import bisect
 import math
 
@@ -61,7 +62,7 @@ _THETA_H = math.acos((_LH ** 2 + _LJ ** 2 - _LI ** 2) / (2.0 * _LH * _LJ))
 ENCODER3_RANGE = (-1.5, -0.00001)
 
 
-class KnuckleDomainError(ValueError):
+class KnuckleDomainError(InputError, ValueError):
     """The linkage cannot close at this angle."""
 
 

@@ -9,6 +9,7 @@ Tests prove both equal. Records are plain dicts keyed by field name, in `names` 
 """
 from __future__ import annotations
 
+from cranecat.errors import InputError
 import struct
 from typing import Any, Mapping
 
@@ -25,7 +26,7 @@ _STRUCT_CHAR = {"SINT": "b", "INT": "h", "DINT": "i", "LINT": "q", "USINT": "B",
 _FLOAT_TYPES = ("REAL", "LREAL")
 
 
-class PdoLengthError(ValueError):
+class PdoLengthError(InputError, ValueError):
     """Process data of the wrong length for a device/direction."""
 
     def __init__(self, device: str, direction: str, expected: int, got: int):
@@ -33,7 +34,7 @@ class PdoLengthError(ValueError):
         super().__init__(f"{device} {direction} PDO: expected {expected} bytes, got {got}")
 
 
-class PdoValueError(ValueError):
+class PdoValueError(InputError, ValueError):
     """A record value that does not fit its field (wrong type or out of range)."""
 
 

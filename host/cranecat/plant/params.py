@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 
+from cranecat.errors import InputError
 import math
 import random
 import tomllib
@@ -12,7 +13,7 @@ from pathlib import Path
 JOINT_VALVES = ("slew", "boom", "jib", "telescope")   # valves that drive q1, q2, q3, q4
 
 
-class PlantParamsError(ValueError):
+class PlantParamsError(InputError, ValueError):
     """Invalid plant parameter file; the message names the file and the key."""
 
 
