@@ -17,8 +17,18 @@ while read -r pkg; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
 done < tools/apt-packages.txt
 if ((${#missing[@]})); then
+  SUDO=""
+  if [[ $(id -u) -ne 0 ]]; then
+    if ! command -v sudo >/dev/null 2>&1; then
+      say "error: missing Debian packages: ${missing[*]}"
+      say "installing them needs root and sudo is not available; as root run:"
+      say "  apt-get install --no-install-recommends ${missing[*]}"
+      say "then run this again"
+      exit 1
+    fi
+    SUDO="sudo"
+  fi
   say "installing Debian packages: ${missing[*]}"
-  SUDO=""; [[ $(id -u) -ne 0 ]] && SUDO="sudo"
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
