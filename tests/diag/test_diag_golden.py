@@ -1,16 +1,17 @@
 """Shared test vectors: the firmware formatter (native googletest build) produces
 tests/diag/golden/*.txt byte-for-byte, and the host parser decodes the same files.
 
-The firmware suite is built here with a direct g++ command (independent of the CMake
-tree) and the diag library is also compiled for both AVR targets, warnings as errors.
-Regenerate the golden files after an intended change:
-    CC_DIAG_GOLDEN_WRITE=1 CC_DIAG_GOLDEN_DIR=$PWD/tests/diag/golden <built test_diag>
+The firmware suite is PlatformIO's (`pio test -e native -f test_diag`); the diag library is
+also compiled for both AVR targets, warnings as errors. Regenerate the golden files after an
+intended change:
+    CC_DIAG_GOLDEN_WRITE=1 CC_DIAG_GOLDEN_DIR=$PWD/tests/diag/golden tools/env.sh pio test -e native -f test_diag
 """
 from __future__ import annotations
 
 import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -24,58 +25,36 @@ from cranecat.pdo import device_info
 REPO = Path(__file__).resolve().parents[2]
 GOLDEN = REPO / "tests" / "diag" / "golden"
 LIB = REPO / "firmware" / "lib"
-SUITE = REPO / "test" / "test_diag"
 DEVICES = ("input_slave", "output_slave")
 STRICT = ["-std=gnu++11", "-Wall", "-Wextra", "-Wshadow", "-Wconversion", "-Werror"]
 INCLUDES = [f"-I{LIB / d}" for d in ("diag", "hal", "pdo")]
 
 
-def _gtest_available() -> bool:
-    return any(Path(p).exists() for p in ("/usr/lib/x86_64-linux-gnu/libgtest.a",
-                                           "/usr/lib/libgtest.a", "/usr/local/lib/libgtest.a",
-                                           "/usr/lib/aarch64-linux-gnu/libgtest.a"))
-
-
-@pytest.fixture(scope="module")
-def native_suite(tmp_path_factory) -> Path:
-    if shutil.which("g++") is None or not _gtest_available():
-        pytest.skip("g++ / libgtest-dev not installed (tools/setup.sh installs them)")
-    out = tmp_path_factory.mktemp("diag_native")
-    objs = []
-    for src in sorted((LIB / "diag").glob("*.cpp")):
-        obj = out / (src.stem + ".o")
-        subprocess.run(["g++", *STRICT, "-O1", "-c", *INCLUDES, str(src), "-o", str(obj)],
-                       check=True, capture_output=True, text=True)
-        objs.append(str(obj))
-    exe = out / "test_diag"
-    proc = subprocess.run(["g++", "-std=gnu++11", "-Wall", "-Wextra", "-O1", *INCLUDES,
-                           str(SUITE / "test_diag.cpp"), *objs, "-lgtest", "-lgtest_main",
-                           "-pthread", "-o", str(exe)], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    return exe
-
-
-def test_firmware_suite_passes_and_matches_golden(native_suite):
-    env = dict(os.environ, CC_DIAG_GOLDEN_DIR=str(GOLDEN))
+def _pio_env(golden_dir: Path) -> dict[str, str]:
+    """tools/env.sh's environment (venv, private PlatformIO core) with the golden dir set."""
+    env = dict(os.environ, CC_DIAG_GOLDEN_DIR=str(golden_dir), PLATFORMIO_DISABLE_UPGRADE_CHECK="1",
+               PLATFORMIO_SETTING_ENABLE_TELEMETRY="No", PLATFORMIO_NO_ANSI="1")
+    env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
+    env.setdefault("PLATFORMIO_CORE_DIR", str(REPO / ".piocore"))
     env.pop("CC_DIAG_GOLDEN_WRITE", None)
-    proc = subprocess.run([str(native_suite)], capture_output=True, text=True, env=env, timeout=60)
-    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
-    assert "[  PASSED  ]" in proc.stdout
-    assert "Golden.InputSlaveSession" in proc.stdout and "Golden.OutputSlaveSession" in proc.stdout
+    return env
 
 
-def test_golden_mismatch_is_detected(native_suite, tmp_path):
+def test_golden_mismatch_is_detected(tmp_path):
+    """The firmware's diag suite (`pio test -e native`, the one firmware test build) compares
+    its sessions with tests/diag/golden; a golden file with one wrong checksum must fail it.
+    That the unchanged files pass is tests/firmware's `pio test -e native` run."""
+    if not (REPO / ".piocore").is_dir():
+        pytest.skip("offline PlatformIO core not provisioned (tools/setup.sh)")
     for d in DEVICES:
         data = (GOLDEN / f"{d}.txt").read_bytes()
-        # Same lines, but the last checksum is wrong: the firmware output must not match.
         assert data.endswith(b"\r\n")
         (tmp_path / f"{d}.txt").write_bytes(data[:-4] + (b"00" if data[-4:-2] != b"00" else b"11") + b"\r\n")
-    env = dict(os.environ, CC_DIAG_GOLDEN_DIR=str(tmp_path))
-    env.pop("CC_DIAG_GOLDEN_WRITE", None)
-    proc = subprocess.run([str(native_suite), "--gtest_filter=Golden.*"], capture_output=True,
-                          text=True, env=env, timeout=60)
-    assert proc.returncode != 0
-    assert "differs" in proc.stdout
+    proc = subprocess.run([sys.executable, "-m", "platformio", "test", "-e", "native", "-f", "test_diag", "-v"],
+                          cwd=REPO, env=_pio_env(tmp_path), capture_output=True, text=True, timeout=600)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0, out[-3000:]
+    assert "input_slave.txt line" in out and "output_slave.txt line" in out and "differs" in out
 
 
 @pytest.mark.parametrize("mcu", ["atmega2560", "atmega328p"])
