@@ -7,7 +7,9 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from cranecat.plant.params import JOINT_VALVES, TomlReader, ValveParams, read_valve
+from cranecat.pdo.servo import COUNT_MAX, COUNT_MIN
+from cranecat.tomlreader import TomlReader
+from cranecat.valve import JOINT_VALVES, ValveParams, read_valve
 
 CONTROLLERS = ("seed", "cranecat")
 JOYSTICK_AXES = ("left_x", "left_y", "right_x", "right_y")
@@ -153,14 +155,15 @@ class ControlConfig:
         idle = r.vector("servo", "idle", 6)
         servo = ServoConfig(
             mapping=mapping,
-            claw_neutral=int(r.number("servo", "claw_neutral", 250, 450)),
-            telescope_button_neutral=int(r.number("servo", "telescope_button_neutral", 250, 450)),
+            claw_neutral=int(r.number("servo", "claw_neutral", COUNT_MIN, COUNT_MAX)),
+            telescope_button_neutral=int(r.number("servo", "telescope_button_neutral", COUNT_MIN, COUNT_MAX)),
             button_step=int(r.number("servo", "button_step", 0, 200)),
             idle=tuple(int(v) for v in idle),
         )
         for i, v in enumerate(idle):
-            if not 250 <= v <= 450:
-                raise ConfigError(f"{source}: servo.idle[{i}] = {v} outside the servo range [250, 450]")
+            if not COUNT_MIN <= v <= COUNT_MAX:
+                raise ConfigError(f"{source}: servo.idle[{i}] = {v} outside the servo range "
+                                  f"[{COUNT_MIN}, {COUNT_MAX}] (esi/slaves.yaml)")
         workspace = tuple(r.pair("workspace", axis) for axis in ("x", "y", "z"))
         joint_limits = tuple(r.pair("joint_limits", f"q{i}") for i in range(1, 5))
         common = dict(

@@ -15,11 +15,11 @@ online estimators keep the inverse close to the valve actually fitted:
 """
 from __future__ import annotations
 
-from cranecat.plant.params import ValveParams
+from cranecat.pdo.servo import COUNT_MAX, COUNT_MIN
+from cranecat.valve import ValveParams
 
 TELESCOPE_FULL_M = 0.20
 TELESCOPE_PER_M = 1.0 / TELESCOPE_FULL_M    # q4 -> extension; the value (1.0 / TELESCOPE_FULL_M) had per step
-COUNT_MIN, COUNT_MAX = 250, 450          # output-slave clamp range (esi/slaves.yaml)
 
 
 class DeadbandAdapter:

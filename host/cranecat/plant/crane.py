@@ -10,6 +10,8 @@ import math
 import random
 from typing import Callable, Sequence
 
+from cranecat.pdo.servo import NEUTRAL
+
 from .params import JOINT_VALVES, PlantParams, ValveParams
 
 # PCA9685 channel order (esi/slaves.yaml): slew, jib, rotator, boom, claw, telescope.
@@ -60,7 +62,7 @@ class CranePlant:
         self.t = 0.0
         self.q = list(params.initial_q)
         self.qdot = [0.0, 0.0, 0.0, 0.0]
-        neutral = [350.0, 350.0, 350.0, 350.0, 335.0, 340.0]
+        neutral = [float(count) for count in NEUTRAL]   # esi/slaves.yaml, channel order
         self.servo = neutral[:]              # servo horn positions, counts
         self.applied = [int(v) for v in neutral]
         self.tilt_deg, self.tilt_rate_dps = self.tilt_profile(0.0)

@@ -3,38 +3,18 @@ from __future__ import annotations
 
 
 from cranecat.errors import InputError
-import math
+from cranecat.tomlreader import TomlReader
+from cranecat.valve import JOINT_VALVES, ValveParams, read_valve
 import random
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 
-JOINT_VALVES = ("slew", "boom", "jib", "telescope")   # valves that drive q1, q2, q3, q4
 
 
 class PlantParamsError(InputError, ValueError):
     """Invalid plant parameter file; the message names the file and the key."""
-
-
-@dataclass(frozen=True)
-class ValveParams:
-    sign: int
-    centre: float
-    deadband_pos: float
-    deadband_neg: float
-    span_pos: float
-    span_neg: float
-    exponent: float
-    vmax_pos: float
-    vmax_neg: float
-    vmax_q4_drop: float
-    deadband_shift_q4: float
-    hoist_side: int
-
-    # Discrete choices and the absolute spool centre are not magnitudes: perturbing them by
-    # 30 % would not describe a crane (350 counts * 1.3 is outside the servo range).
-    NOT_PERTURBED = ("sign", "hoist_side", "centre")
 
 
 @dataclass(frozen=True)
@@ -171,92 +151,3 @@ class PlantParams:
         return "\n".join(lines) + "\n"
 
 
-def read_valve(reader: "TomlReader", section: str) -> ValveParams:
-    """A [valve.NAME] table; shared by the plant and the controller's inverse valve model."""
-    return ValveParams(
-        sign=reader.choice(section, "sign", (-1, 1)),
-        centre=reader.number(section, "centre", 250, 450),
-        deadband_pos=reader.number(section, "deadband_pos", 0, 100),
-        deadband_neg=reader.number(section, "deadband_neg", 0, 100),
-        span_pos=reader.number(section, "span_pos", 1, 200),
-        span_neg=reader.number(section, "span_neg", 1, 200),
-        exponent=reader.number(section, "exponent", 0.5, 4),
-        vmax_pos=reader.number(section, "vmax_pos", 1e-4, 10),
-        vmax_neg=reader.number(section, "vmax_neg", 1e-4, 10),
-        vmax_q4_drop=reader.number(section, "vmax_q4_drop", 0, 0.9),
-        deadband_shift_q4=reader.number(section, "deadband_shift_q4", -50, 50),
-        hoist_side=reader.choice(section, "hoist_side", (-1, 0, 1)),
-    )
-
-
-class TomlReader:
-    """Typed access to a parsed TOML document; errors name the file and the key."""
-
-    def __init__(self, data: dict, source: str, error: type[ValueError] = ValueError):
-        self.data = data
-        self.source = source
-        self.error = error
-        self.used: set[str] = set()
-
-    def mark(self, dotted: str) -> None:
-        """Record a key read directly from `data` (so check_all_used accepts it)."""
-        self.used.add(dotted)
-
-    def check_all_used(self) -> None:
-        """Reject keys nobody read: a typo in a gain must not silently fall back to nothing."""
-        unknown = sorted(k for k in _leaf_keys(self.data) if k not in self.used)
-        if unknown:
-            raise self.error(f"{self.source}: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(unknown)}")
-
-    def flag(self, section: str, key: str) -> bool:
-        value = self._get(section, key)
-        if not isinstance(value, bool):
-            raise self.error(f"{self.source}: {section}.{key} must be true or false, got {value!r}")
-        return value
-
-    def _get(self, section: str, key: str):
-        node = self.data
-        for part in section.split("."):
-            if not isinstance(node, dict) or part not in node:
-                raise self.error(f"{self.source}: missing section [{section}]")
-            node = node[part]
-        if key not in node:
-            raise self.error(f"{self.source}: missing key {section}.{key}")
-        self.used.add(f"{section}.{key}")
-        return node[key]
-
-    def number(self, section: str, key: str, lo: float, hi: float) -> float:
-        value = self._get(section, key)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise self.error(f"{self.source}: {section}.{key} must be a number, got {value!r}")
-        if not lo <= value <= hi:
-            raise self.error(f"{self.source}: {section}.{key} = {value} outside [{lo}, {hi}]")
-        return float(value)
-
-    def choice(self, section: str, key: str, allowed: tuple[int, ...]) -> int:
-        value = self._get(section, key)
-        if isinstance(value, bool) or value not in allowed:
-            raise self.error(f"{self.source}: {section}.{key} must be one of {allowed}, got {value!r}")
-        return int(value)
-
-    def vector(self, section: str, key: str, length: int) -> list[float]:
-        value = self._get(section, key)
-        if (not isinstance(value, list) or len(value) != length
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-            raise self.error(f"{self.source}: {section}.{key} must be a list of {length} numbers")
-        return [float(v) for v in value]
-
-    def pair(self, section: str, key: str) -> tuple[float, float]:
-        lo, hi = self.vector(section, key, 2)
-        if lo >= hi:
-            raise self.error(f"{self.source}: {section}.{key} needs min < max, got [{lo}, {hi}]")
-        return lo, hi
-
-
-def _leaf_keys(data: dict, prefix: str = ""):
-    for key, value in data.items():
-        dotted = f"{prefix}{key}"
-        if isinstance(value, dict):
-            yield from _leaf_keys(value, dotted + ".")
-        else:
-            yield dotted
