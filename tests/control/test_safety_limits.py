@@ -82,12 +82,10 @@ def test_joint_at_its_end_stop_gets_no_command_toward_it(name, end):
     assert free[1.0] != 0.0 and free[-1.0] != 0.0 and (free[1.0] > 0) != (free[-1.0] > 0)
     at_stop = (lo - 0.01, *Q0[1:]) if end == 0 else (hi + 0.01, *Q0[1:])
     commands = _slew_commands(factory, config, at_stop)
-    toward = [u for u in commands if (commands[u] < 0 if end == 0 else commands[u] > 0) or commands[u] == 0.0]
     # One stick direction drives into the stop: its command is exactly 0; the other moves away.
     assert sorted(commands.values(), key=abs)[0] == 0.0, commands
     away = [v for v in commands.values() if v != 0.0]
     assert len(away) == 1 and (away[0] > 0 if end == 0 else away[0] < 0), commands
-    assert toward
 
 
 def test_servo_limits_come_from_the_yaml():
