@@ -7,7 +7,7 @@ from lxml import etree
 
 from cranecat.esi import esixml
 
-from .conftest import REFERENCE, REPO
+from .conftest import REFERENCE
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import pytest
 
 from cranecat.esi import sii
 
-from .conftest import REFERENCE, REPO
+from .conftest import REFERENCE
 
 
 def test_crc8_of_seed_header_is_0x22():

@@ -31,10 +31,10 @@ def test_eeprom_missing_file_is_a_user_error(tmp_path, capsys):
     assert "cannot read image" in capsys.readouterr().err
 
 
-def test_scan_on_missing_interface_is_a_user_error(capsys):
+def test_scan_on_missing_interface_is_a_device_error(capsys):
     code = cranecat(["scan", "--iface", "nonexistent0"])
     err = capsys.readouterr().err
-    assert code == 2 and "cannot open 'nonexistent0'" in err and "Traceback" not in err
+    assert code == 1 and "cannot open 'nonexistent0'" in err and "Traceback" not in err
 
 
 def test_demo_without_namespace_rights_says_so_and_runs_the_simulation(monkeypatch, tmp_path, capsys):
@@ -46,6 +46,6 @@ def test_demo_without_namespace_rights_says_so_and_runs_the_simulation(monkeypat
     assert code == 0
     assert "cannot create a network namespace (not root" in out
     assert "running the in-process simulation" in out
-    assert f"results in {tmp_path.resolve()}" in out
+    assert f"wrote {tmp_path / 'heave_cranecat.csv'}" in out
     assert (tmp_path / "heave_cranecat.csv").exists() and (tmp_path / "heave_cranecat_summary.json").exists()
     assert any(p.suffix == ".png" for p in tmp_path.iterdir())

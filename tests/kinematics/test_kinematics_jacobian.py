@@ -59,8 +59,11 @@ def test_pinv_rates_reproduce_the_velocity_exactly():
 
 def test_near_the_slew_axis_falls_back_to_numeric_pinv():
     # Jib folded back so the tool point sits over the column: rho = 0 exactly.
-    q2, q3, q4 = 0.3, 2.9, 0.0
-    rho = lambda q3_: -kin.L2 + kin.L3 * math.cos(q2) + kin.L5 * math.cos(q2 + q3_) - kin.L6 * math.sin(q2 + q3_)
+    q2, q4 = 0.3, 0.0
+
+    def rho(q3_):
+        return -kin.L2 + kin.L3 * math.cos(q2) + kin.L5 * math.cos(q2 + q3_) - kin.L6 * math.sin(q2 + q3_)
+
     lo, hi = 2.5, 3.3
     for _ in range(200):
         mid = 0.5 * (lo + hi)

@@ -120,8 +120,10 @@ def run(args: argparse.Namespace) -> int:
                 args.file.write_bytes(data)
                 print(f"saved {len(data)} bytes to {args.file}")
             return 0
+        assert image is not None          # write and verify loaded it above
         if args.action == "write":
-            current = None if getattr(args, "full", False) else sii.read_sii(slave, len(image), _ProgressBar("compare", show))
+            current = (None if getattr(args, "full", False)
+                       else sii.read_sii(slave, len(image), _ProgressBar("compare", show)))
             count = sii.write_sii(slave, image, _ProgressBar("write", show), current=current)
             print(f"wrote {count} word(s)")
         diffs = sii.verify_sii(slave, image, _ProgressBar("verify", show))

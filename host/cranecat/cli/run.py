@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     # them): no interface 1, segment mismatch / no OP 3, bad config 2.
     result = run_session(
         args.iface, mode=args.mode, heave=args.heave, period_s=args.period_ms / 1000.0,
-        controller=args.controller, config=args.config, duration_s=args.duration,
+        controller=args.controller, config_file=args.config, duration_s=args.duration,
         watchdog_ms=args.watchdog_ms, joystick=args.joystick, netns=args.netns, out_dir=args.out,
         rt_priority=args.rt_priority,
         progress=progress_printer(f"{args.mode}{' + heave' if args.heave else ''} on {args.iface}"),

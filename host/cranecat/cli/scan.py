@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 
+from cranecat.errors import EXIT_BUS
+
 
 def register(subparsers, summary: str) -> None:
     p = subparsers.add_parser("scan", help=summary, description=summary + ".")
@@ -64,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
             print("MISMATCH against esi/slaves.yaml:")
             for line in problems:
                 print(f"  - {line}")
-            return 1
+            return EXIT_BUS
         print("segment matches esi/slaves.yaml")
         return 0
     finally:

@@ -1,6 +1,7 @@
 """cranecat.control — modes, joystick, seed and cranecat Cartesian controllers."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from .base import AUTO, IDLE, MANUAL, ControlOutput, Controller, select_mode
@@ -9,7 +10,7 @@ from .cranecat_controller import CranecatController
 from .joystick import OperatorInput, raw_for
 from .seed_controller import SeedController
 
-_CLASSES = {"seed": SeedController, "cranecat": CranecatController}
+_CLASSES: dict[str, Callable[..., Controller]] = {"seed": SeedController, "cranecat": CranecatController}
 
 
 def make_controller(name: str, config: str | Path | ControlConfig | None = None, dt: float = 0.01) -> Controller:

@@ -38,9 +38,9 @@ class ServoConfig:
 
 @dataclass(frozen=True)
 class SeedGains:
-    kp: tuple[float, float, float]
-    ki: tuple[float, float, float]
-    kd: tuple[float, float, float]
+    kp: tuple[float, ...]         # per joint q1..q3
+    ki: tuple[float, ...]
+    kd: tuple[float, ...]
     integral_limit: float
     telescope_max_velocity: float
     k_out: float

@@ -28,7 +28,7 @@ from cranecat.kinematics.geometry import L1, L2, L3, L5
 from . import ik
 from .base import AUTO, IDLE, MANUAL, ControlOutput, select_mode
 from .config import ControlConfig
-from .frames import limit_to_box
+from .frames import Vec3, limit_to_box
 from .joint_velocity import joint_rates
 from .joystick import OperatorInput, Sticks, cartesian_velocity, normalise
 from .path import PathGenerator
@@ -38,6 +38,7 @@ from .valve_model import TELESCOPE_PER_M, DeadbandAdapter, GainEstimator, Invers
 HEALTH_REQUIRED = ("enc1_ok", "enc2_ok", "enc3_ok", "tof_ok", "imu_ok", "zero_valid")
 HEALTH_MASK = 0b111111          # the same bits in the raw health word (esi/slaves.yaml)
 KNUCKLE_MEMO_SIZE = 8192          # > the 4096 encoder steps of a full turn
+Joints = tuple[float, float, float, float]
 VALVE_CHANNEL = (0, 3, 1, 5)        # q1 slew -> ch 1, q2 boom -> ch 4, q3 jib -> ch 2, q4 -> ch 6
 
 
@@ -156,7 +157,7 @@ class CranecatController:
         self.mode = IDLE
         self.ref_f = (0.0, 0.0, 0.0)
         self.heave_on = False
-        self.q_ref = [0.0, 0.0, 0.0]
+        self.q_ref: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.q4_ref = 0.0
         self.integral = [0.0, 0.0, 0.0, 0.0]
         self.w_last = [0.0, 0.0, 0.0, 0.0]
@@ -196,6 +197,7 @@ class CranecatController:
             # One lost frame (a late reply on a loaded master) is not sensor loss: Auto holds
             # its last valve counts for at most ride_through_cycles, then the checks below idle.
             self._missed += 1
+            assert self._last_auto is not None     # _ride_through checked it
             return self._last_auto
         self._missed = 0
         sensors_ok = self.health.update(rec, now_s)
@@ -227,15 +229,16 @@ class CranecatController:
         return (self.mode == AUTO and self._missed < self.g.ride_through_cycles
                 and self._last_auto is not None and select_mode(op, True) == AUTO)
 
-    def _enter_auto(self, rec, op, q, pos) -> None:
+    def _enter_auto(self, rec: dict, op: OperatorInput, q: Joints, pos: Vec3) -> None:
         self.heave_on = op.heave
         theta, _ = self._tilt(rec)
         self.ref_f = crane_to_frame_xyz(*pos, theta)
-        self.q_ref = list(q[:3])
+        self.q_ref = (q[0], q[1], q[2])
         self.q4_ref = q[3]
         self.integral = [0.0] * 4
 
-    def _auto(self, rec, op, sticks, q, pos, now_s) -> ControlOutput:
+    def _auto(self, rec: dict, op: OperatorInput, sticks: Sticks, q: Joints, pos: Vec3,
+              now_s: float) -> ControlOutput:
         cfg, g, dt = self.config, self.g, self.dt
         workspace = cfg.workspace
         if op.heave != self.heave_on:
@@ -285,7 +288,7 @@ class CranecatController:
         except IKError:
             ik_ok = False             # hold the last reachable joint reference
             ff = (0.0, 0.0, 0.0)
-        q_ref = (*self.q_ref, q4_ref)
+        q_ref = (self.q_ref[0], self.q_ref[1], self.q_ref[2], q4_ref)
         w = self._joint_loop(q, q_ref, (*ff, q4_ref_dot))
         servo = cfg.servo
         rotator = self._rotator_neutral if sticks.right_x == 0.0 else rotator_pulse(sticks, servo)

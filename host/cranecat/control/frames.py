@@ -20,7 +20,7 @@ def limit_to_box(v: Vec3, p: Vec3, box: tuple[tuple[float, float], ...]) -> Vec3
             out[i] = 0.0
         elif p[i] <= lo and out[i] <= 0.0:
             out[i] = 0.0
-    return tuple(out)
+    return out[0], out[1], out[2]
 
 
 def limit_to_end_stops(u: list[float], q: tuple[float, ...], limits: tuple[tuple[float, float], ...]) -> list[float]:

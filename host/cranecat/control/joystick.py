@@ -15,7 +15,7 @@ class OperatorInput:
     """
     manual: bool = False
     auto: bool = False
-    joystick_raw: tuple[int, int, int, int] = (16265, 16369, 16370, 16365)
+    joystick_raw: tuple[int, ...] = (16265, 16369, 16370, 16365)     # 4 axes
     button_left: bool = False          # ch7: telescope in (Manual)
     button_left_front: bool = False    # ch6: telescope out
     button_right: bool = False         # ch8: claw +
@@ -25,7 +25,7 @@ class OperatorInput:
     heave: bool = False                # HMI Heave switch
 
 
-def neutral_raw(config: JoystickConfig) -> tuple[int, int, int, int]:
+def neutral_raw(config: JoystickConfig) -> tuple[int, ...]:
     return tuple(int(config.calibration[a][1]) for a in JOYSTICK_AXES)
 
 

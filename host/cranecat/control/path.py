@@ -42,7 +42,7 @@ def path_displacement(t: float, speed: float) -> tuple[float, float, float]:
         for i in range(3):
             out[i] += speed * direction[i] * span
         start = end
-    return tuple(out)
+    return out[0], out[1], out[2]
 
 
 class PathGenerator:

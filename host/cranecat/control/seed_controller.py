@@ -16,8 +16,8 @@ from . import ik
 
 from .base import AUTO, IDLE, MANUAL, ControlOutput, measured_joints, select_mode
 from .config import ControlConfig
-from .frames import limit_to_box, limit_to_end_stops, rot_y
-from .joystick import OperatorInput, cartesian_sticks_active, cartesian_velocity, normalise
+from .frames import Vec3, limit_to_box, limit_to_end_stops, rot_y
+from .joystick import OperatorInput, Sticks, cartesian_sticks_active, cartesian_velocity, normalise
 from .path import PathGenerator
 from .servo_map import claw_pulse, manual_counts, norm_to_pulse, rotator_pulse
 
@@ -83,8 +83,9 @@ class SeedController:
         self.last_tof = tof
         return self.stale_count <= self.stale_limit
 
-    def _auto(self, rec, op, sticks, q, pos, now_s) -> ControlOutput:
-        cfg, gains, dt = self.config, self.gains, self.dt
+    def _auto(self, rec: dict, op: OperatorInput, sticks: Sticks, q: tuple[float, float, float, float],
+              pos: Vec3, now_s: float) -> ControlOutput:
+        cfg, gains = self.config, self.gains
         if op.path_mode:
             v = self.path.update(op.start_path, now_s)
         else:
@@ -104,7 +105,7 @@ class SeedController:
         except IKError:
             ik_ok = False          # hold the last joint reference
             if self.q_ref is None:
-                self.q_ref = q[:3]
+                self.q_ref = (q[0], q[1], q[2])
         u = self._pid(q)
         n = q4_dot / gains.telescope_max_velocity
         u.append(gains.k_out * n if n > 0 else gains.k_in * n)   # not saturated in the PLC
@@ -145,9 +146,11 @@ class SeedController:
             theta = math.radians(theta_deg)
             self.r3 = self._integrate(self.r3, v, pos, integrating)   # may snap to pos, no r2a
             tilted_r2a = rot_y(theta, r2a)
-            self.pos_ref = rot_y(-theta, tuple(a - b for a, b in zip(self.r3, tilted_r2a)))
+            r = self.r3
+            self.pos_ref = rot_y(-theta, (r[0] - tilted_r2a[0], r[1] - tilted_r2a[1], r[2] - tilted_r2a[2]))
         else:
-            self.r3 = tuple(p + o for p, o in zip(self.pos_ref, r2a))   # Get3r
+            p = self.pos_ref
+            self.r3 = (p[0] + r2a[0], p[1] + r2a[1], p[2] + r2a[2])   # Get3r
             self.pos_ref = self._integrate(self.pos_ref, v, pos, integrating)
         self.heave_active = True
         return theta_deg
@@ -155,9 +158,11 @@ class SeedController:
     def _pid(self, q) -> list[float]:
         gains, dt = self.gains, self.dt
         bound = gains.integral_limit
+        q_ref = self.q_ref
+        assert q_ref is not None          # set by _auto before the PID runs
         u = []
         for j in range(3):
-            e = self.q_ref[j] - q[j]
+            e = q_ref[j] - q[j]
             integral = e * dt                   # reset every cycle, then clamped
             integral = bound if integral > bound else -bound if integral < -bound else integral
             derivative = (e - self.e_prev[j]) / dt

@@ -84,7 +84,9 @@ class GainEstimator:
         self.w_f = 0.0
         self.v_f = 0.0
         self.q_last: float | None = None
-        self._dt = self._a = self._b = None
+        # Filter coefficients for the loop period, set on the first update (and if dt changes).
+        self._dt: float | None = None
+        self._a = self._b = 0.0
 
     def update(self, w: float, q: float, dt: float) -> None:
         q_last = self.q_last
@@ -137,7 +139,9 @@ class ValveIdentifier:
         self.filt = [0.0, 0.0]        # after the measurement low-pass
         self.v_meas = 0.0
         self.q_last: float | None = None
-        self._dt = self._a_servo = self._b = self._rate_dt = None
+        # Filter coefficients for the loop period, set on the first update (and if dt changes).
+        self._dt: float | None = None
+        self._a_servo = self._b = self._rate_dt = 0.0
         self._exponent = valve.exponent
         self._shift = valve.deadband_shift_q4
         self._drop = valve.vmax_q4_drop

@@ -7,7 +7,7 @@ from __future__ import annotations
 from cranecat.errors import DeviceIOError
 import time
 from dataclasses import dataclass
-from typing import Callable, Iterable
+from typing import Any, Callable, Iterable
 
 import serial
 from serial.tools import list_ports
@@ -87,7 +87,7 @@ class SerialLink:
         self.on_state = on_state
         self.on_connect = on_connect
         self.clock = clock
-        self.ser = None
+        self.ser: Any = None              # the open serial.Serial (or a test double)
         self.device: str | None = port
         self.state = "disconnected"
         self.detail = ""
@@ -159,9 +159,12 @@ class SerialLink:
                 self._next_try = self.clock() + self.retry_s
                 time.sleep(0.02)
                 return b""
+        ser = self.ser
+        if ser is None:
+            return b""
         try:
-            n = self.ser.in_waiting
-            return self.ser.read(n if n > 0 else 1)
+            n = ser.in_waiting
+            return ser.read(n if n > 0 else 1)
         except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
             # pyserial raises TypeError/AttributeError from a port closed under its feet.
             self.disconnect(f"read failed: {exc}")
@@ -182,7 +185,7 @@ class SerialLink:
         return self.write(format_request(command, with_checksum=True))
 
 
-def probe_baud(open_at: Callable[[int], object], bauds: Iterable[int] = PROBE_BAUDS,
+def probe_baud(open_at: Callable[[int], Any], bauds: Iterable[int] = PROBE_BAUDS,
                listen_s: float = 1.5, clock: Callable[[], float] = time.monotonic
                ) -> tuple[int, str] | None:
     """Find the baud rate at which the port makes sense.

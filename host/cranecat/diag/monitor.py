@@ -181,7 +181,7 @@ class Monitor:
             self.events.append(ev)
 
     def _on_sta(self, line: Line) -> None:
-        for key, text in line.fields.items():
+        for text in line.fields.values():
             try:
                 v = parse_int(text)
             except ValueError:
@@ -195,7 +195,7 @@ class Monitor:
             self.counters.slave_dropped = dropped
 
     def _on_rsp(self, line: Line) -> None:
-        r = {"ms": line.ms, "seq": line.seq, "host_time": line.host_time}
+        r: dict[str, object] = {"ms": line.ms, "seq": line.seq, "host_time": line.host_time}
         r.update(line.fields)
         self.responses.append(r)
 

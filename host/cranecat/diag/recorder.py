@@ -62,7 +62,7 @@ class Recorder:
                                              "detail": "CSV columns stay those of the first device"})
                 self._device = dev
             row = [f"{now:.3f}", line.ms, line.seq, dev or ""]
-            for col in self._columns:
+            for col in self._columns or ():
                 word, dot, bit = col.partition(".")
                 if dot:
                     row.append(monitor.bits.get(word, {}).get(bit, "") if word in line.fields else "")

@@ -90,10 +90,10 @@ def side_tables(m: Monitor, now: float) -> Group:
     for tag in sorted(m.rates):
         rates.add_row(f"{tag} lines/s", f"{m.rate_hz(tag, now):.1f}")
     c = m.counters
-    for key, val in c.as_dict().items():
-        if key in ("bytes", "lines") or val:
-            bad = key not in ("bytes", "lines", "slave_dropped")
-            rates.add_row(key, Text(str(val), BAD if bad and val else ""))
+    for name, count in c.as_dict().items():
+        if name in ("bytes", "lines") or count:
+            bad = name not in ("bytes", "lines", "slave_dropped")
+            rates.add_row(name, Text(str(count), BAD if bad and count else ""))
     return Group(esc, loop, rates)
 
 
@@ -109,7 +109,8 @@ def events_table(m: Monitor, limit: int = 8) -> Table:
                       f"code {ev.get('al_code', '')} wd {ev.get('wd', '')}")
         else:
             st = ev.get("state", "?")
-            t.add_row(str(ev["ms"]), ev.get("src", "?"), Text(st, GOOD if st == "ok" else (WARN if st in ("degraded", "reinit") else BAD)),
+            style = GOOD if st == "ok" else (WARN if st in ("degraded", "reinit") else BAD)
+            t.add_row(str(ev["ms"]), ev.get("src", "?"), Text(st, style),
                       f"err {ev.get('err', '')} detail {ev.get('detail', '')}")
     return t
 
@@ -133,11 +134,12 @@ def render(m: Monitor, link_text: str, link_ok: bool, now: float | None = None,
     grid.add_row(values_table(m, now), side_tables(m, now))
     parts = [head, grid, events_table(m)]
     if m.seed_firmware:
-        parts.append(Text("seed firmware detected: it prints unframed values at 9600 baud; flash the cranecat firmware", WARN))
+        parts.append(Text("seed firmware detected: it prints unframed values at 9600 baud; "
+                          "flash the cranecat firmware", WARN))
     elif m.baud_suspect:
         parts.append(Text(f"{m.counters.bytes} bytes, no valid line: wrong baud rate?", WARN))
     for w in list(m.warnings)[-3:]:
         parts.append(Text(w, WARN))
     if live:
         parts.append(Text("Ctrl-C to quit", DIM))
-    return Group(*parts)
+    return Group(*parts)  # type: ignore[arg-type]   # Table and Text are renderables

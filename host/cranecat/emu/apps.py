@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Callable, Protocol
 
 from .esc import Esc
 
@@ -181,7 +181,8 @@ def build_applications(kind: str, keys: list[str], setup: PlantSetup = PlantSetu
     if kind != "plant":
         raise ValueError(f"unknown application kind {kind!r} (plant, loopback)")
     world = PlantWorld(setup)
-    factories = {"output_slave": lambda: PlantOutputApp(world), "input_slave": lambda: PlantInputApp(world)}
+    factories: dict[str, Callable[[], SlaveApplication]] = {
+        "output_slave": lambda: PlantOutputApp(world), "input_slave": lambda: PlantInputApp(world)}
     return {key: factories[key]() if key in factories else LoopbackApp() for key in keys}
 
 

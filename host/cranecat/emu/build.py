@@ -17,15 +17,11 @@ from .sii import EepromImage
 # Bus order as on the crane (docs/CONTRACTS.md): output slave first.
 SLAVE_KEYS = ("output_slave", "input_slave")
 _GENERATED_NAMES = {"output_slave": "CRANECAT_OUTPUT.bin", "input_slave": "CRANECAT_INPUT.bin"}
-_REFERENCE_NAMES = {"output_slave": "OUTPUT_SLAVE.bin", "input_slave": "INPUT_SLAVE.bin"}
 
 
 def default_image_path(key: str) -> Path:
-    """The generated image when present, else the seed's reference image."""
-    generated = REPO_ROOT / "esi" / "generated" / _GENERATED_NAMES[key]
-    if generated.exists():
-        return generated
-    return REPO_ROOT / "tests" / "reference" / _REFERENCE_NAMES[key]
+    """The image `cranecat gen` writes for this slave (esi/generated/)."""
+    return REPO_ROOT / "esi" / "generated" / _GENERATED_NAMES[key]
 
 
 @dataclass
@@ -54,7 +50,7 @@ def build_segment(*, app: str = "loopback", strict: bool = False,
     for key in SLAVE_KEYS:
         source = Path(sii_paths.get(key) or default_image_path(key))
         if not source.exists():
-            raise FileNotFoundError(f"SII image for {key} not found: {source}")
+            raise FileNotFoundError(f"SII image for {key} not found: {source} (run `cranecat gen`)")
         persist = eeprom_dir / f"{key}.bin" if eeprom_dir is not None else None
         images[key] = EepromImage.load(source, persist)
         slaves.append(Esc(key, images[key], strict=strict, clock=clock, eeprom_timing=eeprom_timing))

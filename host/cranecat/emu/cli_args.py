@@ -20,7 +20,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--app", choices=("plant", "loopback"), default="plant",
                         help="application side of the slaves (default: plant firmware models + crane plant)")
     parser.add_argument("--al-mode", choices=("emulation", "strict"), default="emulation",
-                        help="emulation: ESC device emulation like the EasyCAT; strict: full AL state machine with AL codes")
+                        help="emulation: ESC device emulation like the EasyCAT; "
+                             "strict: full AL state machine with AL codes")
     parser.add_argument("--sii-output", type=Path, help="SII image of the output slave (position 0)")
     parser.add_argument("--sii-input", type=Path, help="SII image of the input slave (position 1)")
     parser.add_argument("--eeprom-dir", type=Path, help="persist EEPROM writes to DIR/<slave key>.bin")

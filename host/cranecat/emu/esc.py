@@ -86,7 +86,7 @@ class Esc:
 
     def _load_config_area(self) -> bool:
         data = self.image.data
-        self.config_ok = header_crc_ok(data)
+        self.config_ok = header_crc_ok(bytes(data))
         if self.config_ok:
             for word, address in _CONFIG_AREA_TARGETS:
                 self.mem[address:address + 2] = data[word * 2: word * 2 + 2]
@@ -223,8 +223,8 @@ class Esc:
                 self.sms[n] = None
                 self.mem[base + 5] = 0
             elif current is None or current.config != config:
-                self.sms[n] = SyncManager(n, config)     # reconfigured: buffers start empty
-                self.mem[base + 5] = self.sms[n].status
+                sm = self.sms[n] = SyncManager(n, config)     # reconfigured: buffers start empty
+                self.mem[base + 5] = sm.status
         self.active_sms = [sm for sm in self.sms if sm is not None]
 
     # ---------------------------------------------------------------- logical --------

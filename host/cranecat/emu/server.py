@@ -154,7 +154,7 @@ class EmulatorServer:
                     self._serve_frames(sock)
                 elif key.data == "signals":
                     self._drain(wake)
-                elif key.data == "control":
+                elif key.data == "control" and listener is not None:
                     self._serve_control(listener)
             self._handle_signals()
             now = time.monotonic()

@@ -71,7 +71,7 @@ class SyncManager:
     def overlaps(self, address: int, length: int) -> bool:
         return address < self.end and address + length > self.config.start
 
-    def ecat_write(self, address: int, data: bytes | memoryview) -> tuple[bool, bool]:
+    def ecat_write(self, address: int, data: bytes | bytearray | memoryview) -> tuple[bool, bool]:
         """Write the overlapping part. Returns (accepted, completed_buffer)."""
         if not self.config.ecat_writes:
             return False, False

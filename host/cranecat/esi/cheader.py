@@ -175,7 +175,8 @@ def render(segment: Segment, source_name: str) -> str:
             pdo = dev.pdo(direction)
             if pdo is None:
                 continue
-            out += ["", f"/* {dev.key} {direction}: PDO 0x{pdo.index:04X} '{_comment(pdo.name)}', object 0x{pdo.object_index:04X} */"]
+            out += ["", f"/* {dev.key} {direction}: PDO 0x{pdo.index:04X} '{_comment(pdo.name)}', "
+                        f"object 0x{pdo.object_index:04X} */"]
             out += _struct(dev, pdo)
             out += [_define(*m) for m in _macros_for_pdo(dev, pdo)]
             out += _asserts(dev, pdo)

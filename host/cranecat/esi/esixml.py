@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from lxml import etree
 
-from cranecat.esi.model import Device, Pdo, Segment
+from cranecat.esi.model import BitField, Device, Entry, Pdo, Segment
 
 ESI_VERSION = "1.17"
 LCID_EN = "1033"
@@ -28,7 +28,7 @@ def _pdo(parent, tag: str, pdo: Pdo) -> None:
     el = _sub(parent, tag, Fixed=int(pdo.fixed), Mandatory=int(pdo.mandatory), Sm=pdo.sm)
     _sub(el, "Index", _hex(pdo.index, 4))
     _sub(el, "Name", pdo.name)
-    comments = {e.name: e for e in pdo.entries}
+    comments: dict[str, Entry | tuple[Entry, BitField]] = {e.name: e for e in pdo.entries}
     comments.update({b.name: (e, b) for e in pdo.entries for b in e.bits})
     for w in pdo.wire_entries():
         entry = _sub(el, "Entry")
@@ -42,6 +42,7 @@ def _pdo(parent, tag: str, pdo: Pdo) -> None:
         comment = _entry_comment(comments.get(w.name))
         if comment:
             _sub(entry, "Comment", comment)
+        assert w.type is not None               # only gaps have no type
         _sub(entry, "DataType", w.type.name)
 
 
@@ -68,7 +69,7 @@ def _device(parent, segment: Segment, dev: Device) -> None:
     for usage in dev.fmmu:
         _sub(el, "Fmmu", usage)
     for sm in dev.sync_managers:
-        attrs = {}
+        attrs: dict[str, object] = {}
         if sm.length:
             attrs["DefaultSize"] = sm.length
         attrs.update(StartAddress=_hex(sm.start, 4), ControlByte=_hex(sm.control, 2), Enable=int(sm.enable))

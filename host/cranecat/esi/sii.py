@@ -101,6 +101,7 @@ def _pdo_category(pdo: Pdo, strings: _Strings) -> bytes:
         if w.is_gap:
             data += _PDO_ENTRY.pack(0, 0, 0, 0, w.bit_len, 0)
         else:
+            assert w.type is not None           # only gaps have no type
             data += _PDO_ENTRY.pack(w.index, w.subindex, strings.intern(w.name), w.type.coe_code, w.bit_len, 0)
     return bytes(data)
 

@@ -38,6 +38,7 @@ class _Ctx:
         self.file, self.path, self.line = file, path, line
 
     def child(self, container: Any, key: Any, label: str | None = None) -> "_Ctx":
+        line: int | None
         if isinstance(container, YMap):
             line = container.line_of(key)
         elif isinstance(container, YSeq):
@@ -54,7 +55,7 @@ class _Ctx:
 
 # ---- small typed getters -------------------------------------------------------------
 
-def _mapping(value: Any, ctx: _Ctx, allowed: set[str], required: set[str] = frozenset()) -> YMap:
+def _mapping(value: Any, ctx: _Ctx, allowed: set[str], required: frozenset[str] | set[str] = frozenset()) -> YMap:
     if not isinstance(value, YMap):
         raise ctx.error(f"expected a mapping, got {_kind(value)}")
     for key in value:
@@ -451,7 +452,8 @@ def _bits(value: Any, ctx: _Ctx, word, names: dict[str, str]) -> tuple[BitField,
         new = BitField(name=name, shift=shift, width=dtype.bits, type=dtype, description=_str(m, "description", c, ""))
         for old in fields:
             if new.mask & old.mask:
-                raise c.child(m, "bit").error(f"{name!r} overlaps {old.name!r} (bits {old.shift}..{old.shift + old.width - 1})")
+                raise c.child(m, "bit").error(
+                    f"{name!r} overlaps {old.name!r} (bits {old.shift}..{old.shift + old.width - 1})")
         fields.append(new)
     return tuple(fields)
 
@@ -460,7 +462,7 @@ def _check_generated_names(segment: Segment, dev_list: YSeq, ctx: _Ctx) -> None:
     """The C header must not define one macro twice (word `a` bit `b_c` vs word `a_b` bit `c`)."""
     from cranecat.esi.cheader import GLOBAL_MACROS, device_macro_names
 
-    owner = {name: None for name in GLOBAL_MACROS}
+    owner: dict[str, int | None] = {name: None for name in GLOBAL_MACROS}
     for i, dev in enumerate(segment.devices):
         for macro in device_macro_names(segment, dev):
             if macro in owner:

@@ -61,7 +61,7 @@ class _LineLoader(yaml.SafeLoader):
             try:
                 hash(key)
             except TypeError:
-                raise SpecError("mapping key must be a scalar", self.name, key_node.start_mark.line + 1)
+                raise SpecError("mapping key must be a scalar", self.name, key_node.start_mark.line + 1) from None
             if key in data:
                 raise SpecError(f"duplicate key {key!r}", self.name, key_node.start_mark.line + 1)
             data[key] = self.construct_object(value_node, deep=True)

@@ -67,6 +67,7 @@ class EmulatorProcess:
 
 
 def _wait_ready(proc: subprocess.Popen, timeout_s: float) -> str:
+    assert proc.stdout is not None        # started with stdout=PIPE
     sel = selectors.DefaultSelector()
     sel.register(proc.stdout, selectors.EVENT_READ)
     deadline = time.monotonic() + timeout_s

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from typing import Any
 
 from .bus import Bus, BusConfig, ExchangeResult, RecoveryEvent, SlaveStatus
 from .errors import InterfaceError, NoSlavesError, NotConfiguredError, StateError
@@ -34,7 +35,7 @@ class PysoemBus(Bus):
         super().__init__(iface, config)
         self.netns = netns  # open the raw socket inside this network namespace
         self._pysoem = _import_pysoem()
-        self._master = None
+        self._master: Any = None          # pysoem.Master once open()
         self._expected = expected
         self._found: list[FoundSlave] = []
         self._mapped = False
@@ -193,8 +194,8 @@ class PysoemBus(Bus):
                     f"AL status {describe_al_status(slave.al_status)}"
                 )
         text = "; ".join(lines) or "state check timed out"
-        pos, code = first if first else (None, None)
-        return StateError(f"cannot reach {state_name(wanted)}: {text}", pos, code)
+        return StateError(f"cannot reach {state_name(wanted)}: {text}",
+                          first[0] if first else None, first[1] if first else None)
 
     def state(self) -> list[SlaveStatus]:
         master = self.master

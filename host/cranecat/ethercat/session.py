@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .bus import BusConfig
 from .cyclic import RttSummary
-from .io import EtherCatIO, ethercat_io
+from .io import ethercat_io
 from .realtime import fifo_priority
 
 MODES = ("manual", "auto", "path")
@@ -91,7 +91,8 @@ def _finite(value):
 
 
 def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s: float = 0.01,
-                controller: str = "cranecat", config: Path | None = None, duration_s: float | None = None,
+                controller: str = "cranecat", config_file: Path | None = None,
+                duration_s: float | None = None,
                 watchdog_ms: float = 50.0, joystick: str | None = None, netns: str | None = None,
                 out_dir: Path | None = None, progress: Callable[[float, float], None] | None = None,
                 on_event: Callable | None = None, rt_priority: int | None = None) -> SessionResult:
@@ -99,7 +100,7 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
     from cranecat.sim.log import summary as sim_summary
     from cranecat.sim.loop import run_loop
 
-    config = ControlConfig.load(config, controller)
+    config = ControlConfig.load(config_file, controller)
     ctrl = make_controller(controller, config, dt=period_s)
     device = None
     if joystick:
@@ -113,7 +114,6 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
     options = BusConfig(period_s=period_s, watchdog_ms=watchdog_ms)
     try:
         with fifo_priority(rt_priority), ethercat_io(iface, options, netns=netns, on_event=on_event) as io:
-            io: EtherCatIO
             log = run_loop(io, ctrl, scenario, period_s, duration_s=duration_s, progress=progress)
             bus_summary = io.stats.summary()
             events = [f"cycle {cycle}: {event}" for cycle, event in io.events]

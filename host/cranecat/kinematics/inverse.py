@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from cranecat.errors import InputError
 import math
-from typing import Sequence
+from typing import NoReturn, Sequence
 
 from .geometry import L1, L2, L3, L4, L5, L6
 
@@ -312,7 +312,7 @@ def _check_reachable(x: float, y: float, z: float, q4: float) -> None:
     _raise_unreachable(x, y, z, q4, "outside the reach of boom and jib")
 
 
-def _raise_unreachable(x: float, y: float, z: float, q4: float, reason: str) -> None:
+def _raise_unreachable(x: float, y: float, z: float, q4: float, reason: str) -> NoReturn:
     if not (_isfinite(x) and _isfinite(y) and _isfinite(z) and _isfinite(q4)):
         raise NonFiniteInput(f"target ({x}, {y}, {z}) at q4 = {q4} is not finite")
     raise OutOfReach((x, y, z), f"{reason} (q4 = {q4:.4f} m)")

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from cranecat.errors import InputError
 import struct
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import construct as cs
 
@@ -126,12 +126,13 @@ class Codec:
     # display -- no per-field loops. Field names are validated identifiers, and are only
     # ever embedded as repr() string literals.
     def _build_fast_paths(self) -> None:
-        env = {"_unpack": self._struct.unpack, "_pack": self._struct.pack, "_struct_error": struct.error,
+        env: dict[str, Any] = {"_unpack": self._struct.unpack, "_pack": self._struct.pack,
+               "_struct_error": struct.error,
                "_len_error": self._len_error, "_value_error": self._value_error, "_bits_error": self._bits_error}
         exec(compile(self._decode_source(), f"<pdo decode {self.device} {self.direction}>", "exec"), env)
         exec(compile(self._encode_source(), f"<pdo encode {self.device} {self.direction}>", "exec"), env)
-        self.decode_fast = env["decode_fast"]
-        self.encode_fast = env["encode_fast"]
+        self.decode_fast: Callable[[bytes], dict[str, Any]] = env["decode_fast"]
+        self.encode_fast: Callable[[Mapping[str, Any]], bytes] = env["encode_fast"]
 
     def _decode_source(self) -> str:
         vals = ", ".join(f"v{i}" for i in range(len(self.fields)))

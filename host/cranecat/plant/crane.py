@@ -84,8 +84,8 @@ class CranePlant:
         tau = p.flow_time_constant_s * (1.0 + p.flow_time_constant_q4_gain * extension)
         beta = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
         for j, valve in enumerate(self._valves):
-            target = valve_velocity(valve, self.servo[JOINT_CHANNEL[j]], self.q[3])
-            self.qdot[j] += (target - self.qdot[j]) * beta
+            velocity = valve_velocity(valve, self.servo[JOINT_CHANNEL[j]], self.q[3])
+            self.qdot[j] += (velocity - self.qdot[j]) * beta
             q = self.q[j] + self.qdot[j] * dt
             lo, hi = p.stops[j]
             if q <= lo or q >= hi:

@@ -37,7 +37,7 @@ class PlantParams:
     flow_time_constant_q4_gain: float
     valves: dict[str, ValveParams]
     stops: tuple[tuple[float, float], ...]
-    initial_q: tuple[float, float, float, float]
+    initial_q: tuple[float, ...]          # q1..q4
     sensors: SensorParams
     source: str = field(default="<defaults>", compare=False)
 

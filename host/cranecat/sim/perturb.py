@@ -34,12 +34,12 @@ def group_perturbed(base: PlantParams, signs: dict[str, int], fraction: float = 
         valve_scale.update(dict.fromkeys(valves, factor))
         plant_scale.update(dict.fromkeys(plant, factor))
         sensor_scale.update(dict.fromkeys(sensors, factor))
-    valves = {name: replace(v, **{f: getattr(v, f) * s for f, s in valve_scale.items()})
-              for name, v in base.valves.items()}
+    scaled_valves = {name: replace(v, **{f: getattr(v, f) * s for f, s in valve_scale.items()})
+                     for name, v in base.valves.items()}
     label = ", ".join(f"{g}{'+' if s > 0 else '-' if s < 0 else '0'}" for g, s in signs.items())
     return replace(
         base,
-        valves=valves,
+        valves=scaled_valves,
         sensors=replace(base.sensors, **{f: getattr(base.sensors, f) * s for f, s in sensor_scale.items()}),
         source=f"{base.source} groups({label}, ±{fraction:.0%})",
         **{f: getattr(base, f) * s for f, s in plant_scale.items()},

@@ -42,7 +42,7 @@ def plot_cartesian(log: CycleLog, scenario, path: Path) -> Path:
             ax.plot(task_t, [e[i] * 1000 for e in task_e], lw=0.9, label=f"e{a.upper()} task")
         ax.set_ylabel("task error [mm]")
     else:
-        for i, a in enumerate(AXES):
+        for a in AXES:
             err = [(r - m) * 1000 for r, m in zip(_masked(c[f"{a}_ref"], auto), c[a])]
             ax.plot(t, err, lw=0.9, label=f"e{a.upper()} = {a.upper()}ref - {a.upper()}")
         ax.set_ylabel("error [mm]")
