@@ -22,11 +22,11 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
 
     from cranecat.ethercat import BusConfig
-    from cranecat.ethercat.emulated import emulated_segment
+    from cranecat.sandbox.emulator import emulated_segment
     from cranecat.ethercat.io import EtherCatIO
-    from cranecat.ethercat.netns import namespace_support
+    from cranecat.sandbox.netns import namespace_support
     from cranecat.ethercat.pysoem_bus import PysoemBus
-    from cranecat.ethercat.realtime import fifo_priority, set_fifo
+    from cranecat.session.realtime import fifo_priority, set_fifo
 
     reason = namespace_support()
     if reason:

@@ -124,10 +124,10 @@ def test_every_user_facing_exception_is_a_cranecat_error():
     from cranecat.emu.server import ControlSocketError
     from cranecat.esi.sii import SiiError
     from cranecat.esi.yamlsrc import SpecError
-    from cranecat.ethercat.emulated import EmulatorError
+    from cranecat.sandbox.emulator import EmulatorError
     from cranecat.ethercat.errors import (EepromError, EtherCatError, InterfaceError, NoSlavesError,
                                           NotConfiguredError, SegmentMismatchError, StateError)
-    from cranecat.ethercat.netns import NamespaceError
+    from cranecat.sandbox.netns import NamespaceError
     from cranecat.kinematics.inverse import IKError, NonFiniteInput, OutOfReach
     from cranecat.kinematics.sensors import KnuckleDomainError
     from cranecat.pdo.codec import PdoLengthError, PdoValueError

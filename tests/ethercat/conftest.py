@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from cranecat.ethercat.bus import BusConfig
-from cranecat.ethercat.emulated import running_emulator
-from cranecat.ethercat.netns import namespace_support, veth_segment
+from cranecat.sandbox.emulator import running_emulator
+from cranecat.sandbox.netns import namespace_support, veth_segment
 from cranecat.ethercat.pysoem_bus import PysoemBus
 
 REPO = Path(__file__).resolve().parents[2]

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from cranecat.control.base import MODE_CODES
-from cranecat.ethercat.session import run_session
+from cranecat.session.bus_session import run_session
 
 pytestmark = pytest.mark.usefixtures("needs_netns")
 
@@ -14,7 +14,7 @@ SEGMENT_2_END = 1500  # cycle at t = 15 s: Start Path at 3 s, then +x 0.10 m and
 
 
 def test_thesis_path_over_ethercat_tracks_like_the_simulation(emulator):
-    from cranecat.ethercat.realtime import set_fifo
+    from cranecat.session.realtime import set_fifo
     from cranecat.sim.runner import simulate
 
     # FIFO priority for emulator and master: on a loaded 2-core host, scheduling delays would

@@ -4,7 +4,7 @@ import struct
 
 from cranecat.control import ControlConfig
 from cranecat.control.joystick import OperatorInput, normalise_axis
-from cranecat.ethercat.joystick_device import JoystickDevice
+from cranecat.hid.joystick_device import JoystickDevice
 
 EVENT = struct.Struct("<IhBB")
 

@@ -39,7 +39,7 @@ def _emulator_args(controller: str) -> list[str]:
 
 
 def run_simulation(args: argparse.Namespace, why: str) -> int:
-    from cranecat.ethercat.session import write_files
+    from cranecat.session.bus_session import write_files
     from cranecat.sim.runner import simulate
 
     from .run import progress_printer
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     from .run import validate
 
     validate(args)
-    from cranecat.ethercat.netns import namespace_support
+    from cranecat.sandbox.netns import namespace_support
 
     if args.sim:
         return run_simulation(args, "--sim given")
@@ -66,11 +66,11 @@ def run(args: argparse.Namespace) -> int:
         return run_simulation(args, f"cannot create a network namespace ({reason})")
 
     from cranecat.ethercat import EtherCatError
-    from cranecat.ethercat.emulated import EmulatorError, emulated_segment
-    from cranecat.ethercat.netns import NamespaceError
-    from cranecat.ethercat.session import run_session
+    from cranecat.sandbox.emulator import EmulatorError, emulated_segment
+    from cranecat.sandbox.netns import NamespaceError
+    from cranecat.session.bus_session import run_session
 
-    from cranecat.ethercat.realtime import set_fifo
+    from cranecat.session.realtime import set_fifo
 
     from .run import progress_printer, report
 

@@ -84,7 +84,7 @@ def report(result, transport: str, max_bus_errors: int) -> int:
 
 def run(args: argparse.Namespace) -> int:
     validate(args)
-    from cranecat.ethercat.session import run_session
+    from cranecat.session.bus_session import run_session
 
     # EtherCatError and friends are CranecatErrors with their own exit codes (main() prints
     # them): no interface 1, segment mismatch / no OP 3, bad config 2.

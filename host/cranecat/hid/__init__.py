@@ -1,0 +1,1 @@
+"""cranecat.hid: operator input devices (the Linux joystick API)."""
