@@ -24,9 +24,9 @@ def main(argv: list[str] | None = None) -> int:
     from cranecat.ethercat import BusConfig
     from cranecat.sandbox.emulator import emulated_segment
     from cranecat.ethercat.io import EtherCatIO
-    from cranecat.sandbox.netns import namespace_support
+    from cranecat.netns import namespace_support
     from cranecat.ethercat.pysoem_bus import PysoemBus
-    from cranecat.session.realtime import fifo_priority, set_fifo
+    from cranecat.realtime import fifo_priority, set_fifo
 
     reason = namespace_support()
     if reason:

@@ -127,7 +127,7 @@ def test_every_user_facing_exception_is_a_cranecat_error():
     from cranecat.sandbox.emulator import EmulatorError
     from cranecat.ethercat.errors import (EepromError, EtherCatError, InterfaceError, NoSlavesError,
                                           NotConfiguredError, SegmentMismatchError, StateError)
-    from cranecat.sandbox.netns import NamespaceError
+    from cranecat.netns import NamespaceError
     from cranecat.kinematics.inverse import IKError, NonFiniteInput, OutOfReach
     from cranecat.kinematics.sensors import KnuckleDomainError
     from cranecat.pdo.codec import PdoLengthError, PdoValueError

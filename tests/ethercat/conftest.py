@@ -13,7 +13,7 @@ import pytest
 
 from cranecat.ethercat.bus import BusConfig
 from cranecat.sandbox.emulator import running_emulator
-from cranecat.sandbox.netns import namespace_support, veth_segment
+from cranecat.netns import namespace_support, veth_segment
 from cranecat.ethercat.pysoem_bus import PysoemBus
 
 REPO = Path(__file__).resolve().parents[2]

@@ -64,7 +64,7 @@ def test_histogram_bins():
 def test_steady_gc_freezes_the_setup_for_the_loop_and_releases_it_after():
     import gc
 
-    from cranecat.session.realtime import steady_gc
+    from cranecat.realtime import steady_gc
 
     setup = [[i] for i in range(1000)]            # tracked objects made before the loop
     assert gc.get_freeze_count() == 0

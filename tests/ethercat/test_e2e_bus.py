@@ -32,7 +32,7 @@ def test_finds_both_slaves_with_yaml_identities_maps_sizes_and_reaches_op(emulat
 
 
 def _ten_thousand_cycles(io, emulator):
-    from cranecat.session.realtime import fifo_priority, set_fifo, steady_gc
+    from cranecat.realtime import fifo_priority, set_fifo, steady_gc
 
     valid = 0
     set_fifo(emulator.process.pid, 39)  # 1 kHz on a shared 2-core host: keep both ahead of batch jobs

@@ -14,7 +14,7 @@ SEGMENT_2_END = 1500  # cycle at t = 15 s: Start Path at 3 s, then +x 0.10 m and
 
 
 def test_thesis_path_over_ethercat_tracks_like_the_simulation(emulator):
-    from cranecat.session.realtime import set_fifo
+    from cranecat.realtime import set_fifo
     from cranecat.sim.runner import simulate
 
     # FIFO priority for emulator and master: on a loaded 2-core host, scheduling delays would
@@ -91,7 +91,7 @@ class UnplugDuring:
 def test_unplugged_input_slave_sends_the_loop_to_idle_within_3_cycles_and_it_recovers(emulator):
     from cranecat.control import ControlConfig, make_controller
     from cranecat.ethercat import BusConfig, ethercat_io
-    from cranecat.sim.loop import run_loop
+    from cranecat.session.loop import run_loop
     from cranecat.sim.scenarios import path_scenario
 
     config = ControlConfig.load(None, "cranecat")

@@ -38,7 +38,7 @@ def test_scan_on_missing_interface_is_a_device_error(capsys):
 
 
 def test_demo_without_namespace_rights_says_so_and_runs_the_simulation(monkeypatch, tmp_path, capsys):
-    import cranecat.sandbox.netns as netns
+    import cranecat.netns as netns
 
     monkeypatch.setattr(netns, "namespace_support", lambda: "not root: creating a network namespace needs root")
     code = cranecat(["demo", "--duration", "3", "--out", str(tmp_path)])

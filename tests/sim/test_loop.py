@@ -6,7 +6,8 @@ import pytest
 from cranecat.control import ControlConfig, OperatorInput, make_controller
 from cranecat.plant import CranePlant, InputSlaveModel, OutputSlaveModel, PlantParams
 from cranecat.sim.log import COLUMNS, error_stats, summary
-from cranecat.sim.loop import SimulatedIO, run_loop
+from cranecat.session.loop import run_loop
+from cranecat.sim.loop import SimulatedIO
 from cranecat.sim.scenarios import Scenario, make_scenario
 
 

@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     from .run import validate
 
     validate(args)
-    from cranecat.sandbox.netns import namespace_support
+    from cranecat.netns import namespace_support
 
     if args.sim:
         return run_simulation(args, "--sim given")
@@ -67,10 +67,10 @@ def run(args: argparse.Namespace) -> int:
 
     from cranecat.ethercat import EtherCatError
     from cranecat.sandbox.emulator import EmulatorError, emulated_segment
-    from cranecat.sandbox.netns import NamespaceError
+    from cranecat.netns import NamespaceError
     from cranecat.session.bus_session import run_session
 
-    from cranecat.session.realtime import set_fifo
+    from cranecat.realtime import set_fifo
 
     from .run import progress_printer, report
 

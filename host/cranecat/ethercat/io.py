@@ -1,4 +1,4 @@
-"""EtherCatIO: the SlaveIO protocol of cranecat.sim.loop over a real (or emulated) segment.
+"""EtherCatIO: the SlaveIO protocol of cranecat.session.loop over a real (or emulated) segment.
 
 run_loop hands PDO records (dicts) per device key; this class encodes them with the
 cranecat.pdo codecs, paces the cycle, exchanges one frame, decodes the inputs and returns
@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterator, Mapping
 
 from .bus import Bus, BusConfig, RecoveryEvent, open_bus
 from .cyclic import CycleStats, Ticker
-from .realtime import steady_gc
+from cranecat.realtime import steady_gc
 
 log = logging.getLogger(__name__)
 

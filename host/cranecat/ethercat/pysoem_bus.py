@@ -76,7 +76,7 @@ class PysoemBus(Bus):
         master = self._pysoem.Master()
         try:
             if self.netns:
-                from .netns import entered
+                from cranecat.netns import entered
 
                 # The socket keeps its namespace after we switch back.
                 with entered(self.netns):

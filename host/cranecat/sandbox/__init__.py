@@ -1,2 +1,2 @@
-"""cranecat.sandbox: a private network namespace with a veth pair and the emulated segment
+"""cranecat.sandbox: a private network namespace (cranecat.netns) with a veth pair and the emulated segment
 in its own process, so the real master can run against it (demo, tests, benchmarks)."""

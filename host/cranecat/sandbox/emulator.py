@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 from cranecat.emu.control import send_command
 
-from .netns import VethSegment, veth_segment
+from cranecat.netns import VethSegment, veth_segment
 
 READY_PREFIX = "cranecat-emu ready"
 

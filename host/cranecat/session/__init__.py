@@ -3,5 +3,4 @@
     loop.py         run_loop: the cycle (outputs -> SlaveIO.exchange -> controller -> log),
                     used by `cranecat sim` (SimulatedIO) and `cranecat run` (EtherCatIO)
     bus_session.py  run_session: controller + scenario or joystick over an EtherCAT segment
-    realtime.py     SCHED_FIFO and garbage-collector settings for a real-time loop
 """

@@ -12,10 +12,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from .bus import BusConfig
-from .cyclic import RttSummary
-from .io import ethercat_io
-from .realtime import fifo_priority
+from cranecat.ethercat.bus import BusConfig
+from cranecat.ethercat.cyclic import RttSummary
+from cranecat.ethercat.io import ethercat_io
+from cranecat.realtime import fifo_priority
 
 MODES = ("manual", "auto", "path")
 DEVICE_SESSION_S = 120.0  # default length of a joystick-device session
@@ -98,7 +98,7 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
                 on_event: Callable | None = None, rt_priority: int | None = None) -> SessionResult:
     from cranecat.control import ControlConfig, make_controller
     from cranecat.sim.log import summary as sim_summary
-    from cranecat.sim.loop import run_loop
+    from cranecat.session.loop import run_loop
 
     config = ControlConfig.load(config_file, controller)
     ctrl = make_controller(controller, config, dt=period_s)
@@ -106,7 +106,7 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
     if joystick:
         from cranecat.control.joystick import OperatorInput
 
-        from .joystick_device import JoystickDevice
+        from cranecat.hid.joystick_device import JoystickDevice
 
         device = JoystickDevice(joystick, config.joystick,
                                 OperatorInput(manual=mode == "manual", auto=mode != "manual", heave=heave))

@@ -9,7 +9,9 @@ from cranecat.control import ControlConfig, make_controller
 from cranecat.plant import CranePlant, InputSlaveModel, OutputSlaveModel, PlantParams
 
 from .log import CycleLog, summary
-from .loop import SimulatedIO, run_loop
+from cranecat.session.loop import run_loop
+
+from .loop import SimulatedIO
 from .scenarios import Scenario, make_scenario
 
 # Each controller runs with the input firmware it was built with: the seed's MA-32 sketch at
