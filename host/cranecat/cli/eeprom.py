@@ -74,7 +74,7 @@ def _expected_for(position: int):
 def run(args: argparse.Namespace) -> int:
     from cranecat.ethercat import EtherCatError
     from cranecat.ethercat import eeprom as sii
-    from cranecat.ethercat.pysoem_bus import PysoemBus
+    from cranecat.ethercat.bus import open_bus
 
     if args.slave < 1:
         raise CliError(f"--slave must be 1 or more (1 = first slave after the master), got {args.slave}")
@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
             for line in problems:
                 print(f"warning (--force): {line}")
 
-    bus = PysoemBus(args.iface)
+    bus = open_bus("pysoem", args.iface)
     try:
         bus.open()
         found = bus.scan()

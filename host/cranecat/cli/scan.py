@@ -22,12 +22,12 @@ def run(args: argparse.Namespace) -> int:
 
     from cranecat.esi.sii import SiiError
     from cranecat.ethercat import EtherCatError, describe_al_status, expected_segment, state_name
-    from cranecat.ethercat.pysoem_bus import PysoemBus
+    from cranecat.ethercat.bus import open_bus
     from cranecat.ethercat.segment import identity_problems, size_problems
     from cranecat.ethercat.siiscan import read_summary
 
     expected = expected_segment()
-    bus = PysoemBus(args.iface)
+    bus = open_bus("pysoem", args.iface)
     bus.open()              # InterfaceError (exit 1) goes to main()
     try:
         found = bus.scan()      # NoSlavesError (exit 3)

@@ -139,6 +139,16 @@ class Bus(ABC):
     def close(self) -> None:
         """Drop to INIT (best effort) and close the interface."""
 
+    # -- what `cranecat scan` and `eeprom` need beyond the cycle -----------------------------
+    def map_pdos(self) -> list[FoundSlave]:
+        """After scan(): map the process data (slaves go to SAFEOP); found slaves with sizes."""
+        raise NotImplementedError(f"{type(self).__name__} cannot map PDOs on its own")
+
+    def slave(self, position: int):
+        """SII EEPROM access of slave `position` (0-based): an object with SOEM's primitives
+        eeprom_read(word) -> 4 bytes and eeprom_write(word, 2 bytes)."""
+        raise NotImplementedError(f"{type(self).__name__} has no EEPROM access")
+
     # -- queries ---------------------------------------------------------------------------
     @property
     @abstractmethod
@@ -161,7 +171,8 @@ class Bus(ABC):
 
 #: interface name -> "module:Class", imported on demand (python-can style).
 INTERFACES = {
-    "pysoem": "cranecat.ethercat.pysoem_bus:PysoemBus",
+    "pysoem": "cranecat.ethercat.pysoem_bus:PysoemBus",            # SOEM on a network interface
+    "inprocess": "cranecat.sandbox.inprocess_bus:InProcessBus",   # the emulated segment, this process
 }
 
 
