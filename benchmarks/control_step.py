@@ -19,6 +19,7 @@ faster than the modern-robotics baseline.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -30,6 +31,7 @@ from cranecat.control.servo_map import norm_to_pulse
 from cranecat.kinematics import inverse, knuckle_q3, tof_to_q4
 from cranecat.kinematics.geometry import L1, L2, L3, L4, L5, L6
 from cranecat.pdo import codec
+from cranecat.realtime import fifo_priority, steady_gc
 from cranecat.plant import CranePlant, InputSlaveModel, OutputSlaveModel, PlantParams
 from cranecat.sim.loop import SimulatedIO
 from cranecat.sim.runner import FIRMWARE_FILTER
@@ -71,12 +73,15 @@ def master_step(controller, tx_codec, rx_codec, frame_in, op, now, heartbeat):
     return rx_codec.encode_fast(rx), out
 
 
-def replay(controller_name: str, session, passes: int = 3) -> list[float]:
+def replay(controller_name: str, session, passes: int = 3, rt_priority: int = 0) -> list[float]:
     """Time master_step on the recorded frames, `passes` times, each with a fresh controller
-    (which must take the same decisions: checked frame by frame)."""
-    samples = []
-    for _ in range(passes):
-        samples += _replay_once(controller_name, session)
+    (which must take the same decisions: checked frame by frame). Under steady_gc, as the
+    master's loop runs (cranecat.ethercat.io), and at SCHED_FIFO `rt_priority` if given, as
+    `cranecat run --rt-priority` runs it."""
+    samples: list[float] = []
+    with fifo_priority(rt_priority), steady_gc():
+        for _ in range(passes):
+            samples += _replay_once(controller_name, session)
     return samples
 
 
@@ -187,15 +192,21 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=6150, help="loop cycles (6150 = the whole path)")
     parser.add_argument("--seed-steps", type=int, default=300, help="steps timed for the modern-robotics baseline")
+    parser.add_argument("--rt-priority", type=int, default=0, metavar="PRIO",
+                        help="time the shipped controllers at SCHED_FIFO PRIO, as `cranecat run --rt-priority` "
+                             "runs the master (needs root); default 0 = normal scheduling")
     args = parser.parse_args()
-    cranecat = replay("cranecat", record_session("cranecat", args.cycles))
+    cranecat = replay("cranecat", record_session("cranecat", args.cycles), rt_priority=args.rt_priority)
     seed_session = record_session("seed", args.cycles)
-    seed = replay("seed", seed_session)
+    seed = replay("seed", seed_session, rt_priority=args.rt_priority)
     seed_workload = [(frame, out.pos_ref, scenario_velocity(now)) for frame, _, now, _, out in seed_session
                      if out.mode == "auto" and out.path_running]
     slow, ik_diff, _frames = time_seed_mr(seed_workload, args.seed_steps)
     slow_median = statistics.median(slow)
     print("one full control step, CPU time: decode input PDO -> controller.step -> encode output PDO")
+    print(f"  shipped controllers timed under steady_gc, scheduling "
+          f"{f'SCHED_FIFO {args.rt_priority}' if args.rt_priority else 'normal'}; "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     print(f"  baseline: seed algorithm with modern-robotics : median {slow_median:8.1f} us   "
           f"p99 {p99(slow):8.1f} us   ({len(slow)} steps)")
     for label, samples in (("cranecat controller (shipped, default)", cranecat),
