@@ -28,7 +28,7 @@ def test_missing_image_is_a_user_error(tmp_path):
 def test_unknown_interface_is_a_user_error():
     done = subprocess.run([sys.executable, "-m", "cranecat", "emu", "--iface", "nosuchif0", "--app", "loopback"],
                           capture_output=True, text=True, timeout=60)
-    assert done.returncode == 2
+    assert done.returncode == 1          # no such interface: a device error, as in scan / run / eeprom
     assert "cranecat: error: cannot serve interface 'nosuchif0'" in done.stderr
 
 
@@ -36,5 +36,5 @@ def test_bad_control_socket_path_is_named_before_any_interface_is_opened(tmp_pat
     done = subprocess.run([sys.executable, "-m", "cranecat.emu", "--iface", "nosuchif0", "--app", "loopback",
                            "--control", str(tmp_path / "missing-dir" / "ctl.sock")],
                           capture_output=True, text=True, timeout=60)
-    assert done.returncode == 2
+    assert done.returncode == 1          # an output place that cannot be created: I/O error
     assert "cannot create control socket" in done.stderr

@@ -60,10 +60,10 @@ def run(args: argparse.Namespace) -> int:
         emulated = build_segment(app=app, strict=args.al_mode == "strict",
                                  sii_paths={"output_slave": args.sii_output, "input_slave": args.sii_input},
                                  eeprom_dir=args.eeprom_dir, plant_setup=setup)
+    except (FileNotFoundError, ValueError) as exc:     # a named image missing or not an SII: bad input
+        raise EmuStartError(str(exc), EXIT_INPUT) from exc
     except OSError as exc:
         raise EmuStartError(str(exc)) from exc
-    except ValueError as exc:
-        raise EmuStartError(str(exc), EXIT_INPUT) from exc
     options = ServerOptions(iface=args.iface, control_path=args.control, ready_file=args.ready_file,
                             app_period_s=args.app_period_ms / 1000.0, verbose=args.verbose,
                             realtime_priority=args.rt_priority)
