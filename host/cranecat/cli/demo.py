@@ -93,4 +93,5 @@ def run(args: argparse.Namespace) -> int:
         return run_simulation(args, f"cannot create a network namespace ({exc})")
     except (EmulatorError, EtherCatError) as exc:
         raise CliError(f"EtherCAT demo failed: {exc}", exc.exit_code) from None
+    print(f"cranecat demo: {len(result.log)} cycles of '{result.scenario.name}' through the real master")
     return report(result, "EtherCAT, emulated segment", args.max_bus_errors)
