@@ -11,11 +11,16 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cranecat.ethercat.bus import BusConfig
 from cranecat.ethercat.cyclic import RttSummary
 from cranecat.ethercat.io import ethercat_io
 from cranecat.realtime import fifo_priority
+
+if TYPE_CHECKING:
+    from cranecat.sim.log import CycleLog
+    from cranecat.sim.scenarios import Scenario
 
 MODES = ("manual", "auto", "path")
 DEVICE_SESSION_S = 120.0  # default length of a joystick-device session
@@ -23,8 +28,8 @@ DEVICE_SESSION_S = 120.0  # default length of a joystick-device session
 
 @dataclass
 class SessionResult:
-    log: object  # cranecat.sim.log.CycleLog
-    scenario: object
+    log: CycleLog
+    scenario: Scenario
     summary: dict
     bus: RttSummary
     events: list[str]
