@@ -64,6 +64,8 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], int]]:
         ("run_out_proc", ["run", "--iface", NO_IFACE, "--out", "/proc/nope"], EXIT_IO),
         ("run_max_bus_errors", ["run", "--iface", NO_IFACE, "--max-bus-errors", "-1"], EXIT_INPUT),
         ("gen_too_many_entries", ["gen", "--yaml", str(many), "--out", str(tmp / "o")], EXIT_INPUT),
+        ("gen_yaml_missing", ["gen", "--yaml", str(tmp / "missing.yaml"), "--out", str(tmp / "o")], EXIT_INPUT),
+        ("gen_out_proc", ["gen", "--yaml", str(REPO / "esi" / "slaves.yaml"), "--out", "/proc/nope"], EXIT_IO),
         ("diag_port_missing", ["diag", "--port", "/dev/ttyNOPE"], EXIT_IO),
         ("diag_port_missing_duration", ["diag", "--port", "/dev/ttyNOPE", "--duration", "1"], EXIT_IO),
         ("diag_duration_negative", ["diag", "--port", "loop://", "--duration", "-1"], EXIT_INPUT),

@@ -53,7 +53,12 @@ def run(args) -> int:
     from cranecat.esi.spec import load_segment
     from cranecat.esi.yamlsrc import SpecError
 
+    from cranecat.cli.paths import input_file, output_dir
+
     yaml_path = args.yaml if args.yaml is not None else DEFAULT_YAML
+    input_file(yaml_path, "PDO YAML")
+    if args.out is not None and not args.check:
+        output_dir(args.out)
     if args.yaml is not None and args.out is None and args.yaml.resolve() != DEFAULT_YAML.resolve():
         raise CliError(f"--yaml {args.yaml} needs --out DIR: the default places hold the "
                        f"outputs of {os.path.relpath(DEFAULT_YAML, REPO_ROOT)} (firmware header, host layout)")
@@ -80,6 +85,6 @@ def run(args) -> int:
         try:
             generate.write_atomic(o.path, o.data)
         except OSError as exc:
-            raise CliError(f"cannot write {o.path}: {exc}", 2) from None
+            raise CliError(f"cannot write {o.path}: {exc.strerror or exc}", 1) from None
         print(f"wrote     {_show(o.path)} ({len(o.data)} bytes)")
     return 0
