@@ -31,9 +31,9 @@ from cranecat.control.servo_map import norm_to_pulse
 from cranecat.kinematics import inverse, knuckle_q3, tof_to_q4
 from cranecat.kinematics.geometry import L1, L2, L3, L4, L5, L6
 from cranecat.pdo import codec
+from cranecat.plant import CranePlant, PlantParams
 from cranecat.realtime import fifo_priority, steady_gc
-from cranecat.plant import CranePlant, InputSlaveModel, OutputSlaveModel, PlantParams
-from cranecat.sim.loop import SimulatedIO
+from cranecat.sim.firmware_io import FirmwareIO
 from cranecat.sim.runner import FIRMWARE_FILTER
 from cranecat.sim.scenarios import make_scenario
 
@@ -41,7 +41,7 @@ SERVO_KEYS = ("servo_slew", "servo_jib", "servo_rotator", "servo_boom", "servo_c
 
 
 def record_session(controller_name: str, cycles: int):
-    """Closed loop against the simulated slaves on the thesis path, through PDO bytes.
+    """Closed loop against the slaves' firmware on the thesis path, through PDO bytes.
 
     Returns [(input frame, operator, now, output frame, pos_ref)] per cycle.
     """
@@ -49,8 +49,7 @@ def record_session(controller_name: str, cycles: int):
     controller = make_controller(controller_name, config)
     scenario = make_scenario("path", config)
     plant = CranePlant(PlantParams.load(None), seed=0)
-    io = SimulatedIO(plant, InputSlaveModel(plant, FIRMWARE_FILTER[controller_name]), OutputSlaveModel(),
-                     wire=False)
+    io = FirmwareIO(plant, FIRMWARE_FILTER[controller_name])
     tx_codec, rx_codec = codec("input_slave", "tx"), codec("output_slave", "rx")
     frame_out = rx_codec.encode_fast({"heartbeat": 0})
     session = []

@@ -1,9 +1,9 @@
 """The control loop, independent of what is on the other side of the PDOs.
 
-run_loop only sees PDO records through a SlaveIO: cranecat.sim.loop.SimulatedIO (plant and
-firmware models) in `cranecat sim`, cranecat.ethercat.io.EtherCatIO (the bus) in `cranecat run`
-and `demo`. It imports neither the plant nor the bus. The heartbeat is incremented here, every
-cycle.
+run_loop only sees PDO records through a SlaveIO: cranecat.sim.firmware_io.FirmwareIO (the
+plant and the slaves' firmware built for the host) in `cranecat sim`,
+cranecat.ethercat.io.EtherCatIO (the bus) in `cranecat run` and `demo`. It imports neither
+the plant nor the bus. The heartbeat is incremented here, every cycle.
 """
 from __future__ import annotations
 
