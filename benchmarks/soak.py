@@ -7,7 +7,7 @@ The crane controller runs the thesis path (looped) through the real pysoem maste
 `cranecat emu` for the whole time; the soak injects, at random, a segment stall (SIGSTOP of
 the emulator, 10 ms .. 5 s), an emulator kill + restart (every slave power-cycled), a link
 flap (the emulator's veth down 50 ms .. 1 s) or lost replies (drop-replies 1 .. 20), each
-advanced between cycles (cranecat.ethercat.faults). Prints: faults injected, recoveries,
+advanced between cycles (cranecat.sandbox.faults). Prints: faults injected, recoveries,
 worst recovery time after the segment answers again (goal <= 100 ms), cycles over 2 periods
 outside faults (goal 0), WKC errors per fault. Needs root; without it, says so and exits 0.
 """
@@ -52,7 +52,7 @@ class SoakIO:
     """SlaveIO around EtherCatIO: schedules and advances faults, records cycle times."""
 
     def __init__(self, io, faults, rng: random.Random, record: SoakRecord):
-        from cranecat.ethercat.faults import FaultRunner
+        from cranecat.sandbox.faults import FaultRunner
 
         self._runner_cls = FaultRunner
         self.io, self.faults, self.rng, self.record = io, faults, rng, record
@@ -132,13 +132,13 @@ def _late_outside_faults(record: SoakRecord, period_s: float) -> tuple[list[str]
 def soak(minutes: float, seed: int, period_ms: float, rt: int) -> int:
     from cranecat.control import ControlConfig, make_controller
     from cranecat.ethercat.bus import BusConfig
-    from cranecat.ethercat.faults import FaultInjector
+    from cranecat.sandbox.faults import FaultInjector
     from cranecat.ethercat.io import EtherCatIO
-    from cranecat.ethercat.netns import namespace_support, veth_segment
+    from cranecat.netns import namespace_support, veth_segment
     from cranecat.ethercat.pysoem_bus import PysoemBus
-    from cranecat.ethercat.realtime import fifo_priority, steady_gc
+    from cranecat.realtime import fifo_priority, steady_gc
     from cranecat.sim import scenarios as sc
-    from cranecat.sim.loop import run_loop
+    from cranecat.session.loop import run_loop
 
     reason = namespace_support()
     if reason:

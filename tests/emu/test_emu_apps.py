@@ -46,7 +46,7 @@ def test_firmware_apps_drive_neutral_until_op_and_follow_commands_in_op(clock):
         data, _, _ = bus.one(fr.LRW, 0, image)
         return tx_out.decode_fast(data[16:36]), tx_in.decode_fast(data[36:90])
 
-    for beat in range(1, 200):                                   # firmware boot: PDI, sensors
+    for _ in range(1, 200):                                      # firmware boot: PDI, sensors
         out, inp = cycle(1, 500)
     assert out["not_op"] and out["applied_slew"] == 350           # not OP yet: neutral
     assert bus.emu.applications["output_slave"].world.ticks[0] == 350   # the PCA9685 pulse

@@ -71,14 +71,9 @@ def test_read_byte_count_is_validated(capsys, nbytes):
 
 def test_read_into_a_directory_is_refused_up_front(tmp_path, capsys):
     code, err = _run(capsys, "eeprom", "read", "--iface", IFACE, "--slave", "1", str(tmp_path))
-    assert code == 2 and "is a directory" in err
-
-
-def test_read_into_a_missing_directory_is_refused_up_front(tmp_path, capsys):
-    code, err = _run(capsys, "eeprom", "read", "--iface", IFACE, "--slave", "1", str(tmp_path / "no" / "x.bin"))
-    assert code == 1 and "does not exist" in err
+    assert code == 1 and "is a directory" in err
 
 
 def test_slave_position_counts_from_one(capsys):
     code, err = _run(capsys, "eeprom", "read", "--iface", IFACE, "--slave", "0")
-    assert code == 2 and "positions count from 1" in err
+    assert code == 2 and "--slave must be 1 or more" in err

@@ -1,7 +1,7 @@
 """Fault injection against the real master: stalls, emulator restarts, link flaps.
 
 Each case runs the cyclic exchange (10 ms) through EtherCatIO while a fault is injected at
-process / link level (cranecat.ethercat.faults) and asserts that the master comes back to OP
+process / link level (cranecat.sandbox.faults) and asserts that the master comes back to OP
 by itself, quickly after the segment answers again, that the loop keeps its period during
 and after the fault, that outputs are neutral while inputs are not fresh, and bounds the
 working-counter errors. Master and emulator run at SCHED_FIFO (the master above the
@@ -16,9 +16,9 @@ import pytest
 
 from cranecat.ethercat import AlState
 from cranecat.ethercat.bus import BusConfig
-from cranecat.ethercat.faults import FaultInjector, FaultRunner
+from cranecat.sandbox.faults import FaultInjector, FaultRunner
 from cranecat.ethercat.io import EtherCatIO
-from cranecat.ethercat.netns import veth_segment
+from cranecat.netns import veth_segment
 from cranecat.ethercat.pysoem_bus import PysoemBus
 from cranecat.pdo import codec, servo_limits
 
@@ -71,7 +71,7 @@ def faulty_segment(needs_netns):
 
 def _run_with_fault(bus, fault) -> tuple[Run, EtherCatIO]:
     """Cycles for SETTLE_S, then with the fault advanced once per cycle, then AFTER_S more."""
-    from cranecat.ethercat.realtime import fifo_priority, steady_gc
+    from cranecat.realtime import fifo_priority, steady_gc
 
     io = EtherCatIO(bus)
     run = Run()

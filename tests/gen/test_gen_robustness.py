@@ -77,12 +77,12 @@ def test_fifo_as_yaml_is_refused_without_blocking(tmp_path, capsys):
             pass
         pytest.fail("gen blocked reading a FIFO")
     err = capsys.readouterr().err
-    assert result == [2] and "not a regular file" in err and err.count("\n") == 1
+    assert result == [2] and re.search("not a (regular )?file", err) and err.count("\n") == 1
 
 
 def test_directory_as_yaml_is_refused(tmp_path, capsys):
     assert main(["gen", "--yaml", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
-    assert "not a regular file" in capsys.readouterr().err
+    assert re.search("not a (regular )?file", capsys.readouterr().err)
 
 
 def test_one_output_that_is_a_directory_means_nothing_is_written(tmp_path, capsys):

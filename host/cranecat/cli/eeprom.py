@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from cranecat.cli.main import CliError
+from cranecat.cli.paths import output_file
 
 
 def register(subparsers, summary: str) -> None:
@@ -43,12 +44,20 @@ def register(subparsers, summary: str) -> None:
 
 
 class _ProgressBar:
+    """A live bar on a terminal; in a log (stderr not a terminal) one line when done, no '\\r'."""
+
     def __init__(self, label: str, enabled: bool):
         self.label = label
         self.enabled = enabled
+        self.live = sys.stderr.isatty()
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled:
+            return
+        if not self.live:
+            if done >= total:
+                sys.stderr.write(f"{self.label}: {done}/{total} B\n")
+                sys.stderr.flush()
             return
         width = 30
         filled = width * done // max(total, 1)
@@ -106,14 +115,6 @@ def check_image_size(image: bytes, eeprom_bytes: int, action: str, force: bool) 
     return []
 
 
-def _check_output_path(path: Path) -> None:
-    if path.is_dir():
-        raise CliError(f"{path} is a directory; give the image file to write", 2)
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise CliError(f"cannot save to {path}: directory {parent} does not exist", 1)
-
-
 def _save(path: Path, data: bytes) -> None:
     """Atomically: a temporary file beside the target, renamed when complete."""
     tmp = path.with_name(f".{path.name}.tmp")
@@ -128,10 +129,12 @@ def _save(path: Path, data: bytes) -> None:
 def run(args: argparse.Namespace) -> int:
     from cranecat.ethercat import EtherCatError
     from cranecat.ethercat import eeprom as sii
-    from cranecat.ethercat.pysoem_bus import PysoemBus
+    from cranecat.ethercat.bus import open_bus
 
     if args.slave < 1:
-        raise CliError(f"--slave {args.slave}: positions count from 1", 2)
+        raise CliError(f"--slave must be 1 or more (1 = first slave after the master), got {args.slave}")
+    if args.action == "read" and args.file is not None:
+        output_file(args.file, "image file")
     position = args.slave - 1
     expected = _expected_for(position)
     image = None
@@ -171,10 +174,8 @@ def run(args: argparse.Namespace) -> int:
         if not 2 <= args.nbytes <= eeprom_bytes or args.nbytes % 2:
             raise CliError(f"--bytes {args.nbytes}: give an even count from 2 to the EEPROM's "
                            f"{eeprom_bytes} bytes", 2)
-        if args.file:
-            _check_output_path(args.file)
 
-    bus = PysoemBus(args.iface)
+    bus = open_bus("pysoem", args.iface)
     try:
         bus.open()
         found = bus.scan()
@@ -193,8 +194,10 @@ def run(args: argparse.Namespace) -> int:
                 _save(args.file, data)
                 print(f"saved {len(data)} bytes to {args.file}")
             return 0
+        assert image is not None          # write and verify loaded it above
         if args.action == "write":
-            current = None if args.full else sii.read_sii(slave, len(image), _ProgressBar("compare", show))
+            current = (None if getattr(args, "full", False)
+                       else sii.read_sii(slave, len(image), _ProgressBar("compare", show)))
             count = sii.write_sii(slave, image, _ProgressBar("write", show), current=current)
             print(f"wrote {count} word(s)")
         diffs = sii.verify_sii(slave, image, _ProgressBar("verify", show))

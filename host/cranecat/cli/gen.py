@@ -54,7 +54,12 @@ def run(args) -> int:
     from cranecat.esi.spec import load_segment
     from cranecat.esi.yamlsrc import SpecError
 
+    from cranecat.cli.paths import input_file, output_dir
+
     yaml_path = args.yaml if args.yaml is not None else DEFAULT_YAML
+    input_file(yaml_path, "PDO YAML")
+    if args.out is not None and not args.check:
+        output_dir(args.out)
     if args.yaml is not None and args.out is None and args.yaml.resolve() != DEFAULT_YAML.resolve():
         raise CliError(f"--yaml {args.yaml} needs --out DIR: the default places hold the "
                        f"outputs of {os.path.relpath(DEFAULT_YAML, REPO_ROOT)} (firmware header, host layout)")

@@ -130,7 +130,7 @@ class FirmwareInputSlave(FirmwareSlave):
         self.lib.ccs_set_tof_measurement_us(self.handle, int(period_s * 1e6))
 
     def set_inputs(self, raw: list[int], tof_mm: float, accel, gyro) -> None:
-        self._raw[:] = raw
+        self._raw[:] = raw          # type: ignore[assignment]  # ctypes arrays take ints; the stubs say c_uint16
         self._accel[:] = accel
         self._gyro[:] = gyro
         mm = min(max(int(round(tof_mm)), 0), 0xFFFF)

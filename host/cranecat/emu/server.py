@@ -17,12 +17,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from cranecat.errors import DeviceIOError
+
 from . import control
 from .apps import PdiPort
 from .build import EmulatedSegment
 from .frame import ETHERTYPE_ECAT, SOURCE_MAC_RETURNED
 
-class ControlSocketError(OSError):
+class ControlSocketError(DeviceIOError, OSError):
     """The --control socket could not be created."""
 
 
@@ -155,7 +157,7 @@ class EmulatorServer:
                     self._serve_frames(sock)
                 elif key.data == "signals":
                     self._drain(wake)
-                elif key.data == "control":
+                elif key.data == "control" and listener is not None:
                     self._serve_control(listener)
             self._handle_signals()
             now = time.monotonic()

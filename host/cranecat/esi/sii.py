@@ -11,6 +11,7 @@ siiscan) and the emulated ESC (cranecat.emu.sii, `parse(..., lenient=True)`) use
 """
 from __future__ import annotations
 
+from cranecat.errors import InputError
 import struct
 from dataclasses import dataclass, field
 
@@ -36,7 +37,7 @@ _PDO_ENTRY = struct.Struct("<HBBBBH")     # index, subindex, name idx, data type
 _DC = struct.Struct("<IIIhHhBB4x")        # cycle0, shift0, shift1, sync1 factor, assign, sync0 factor, name, desc
 
 
-class SiiError(ValueError):
+class SiiError(InputError, ValueError):
     """An image that is not a valid SII (truncated category, bad size, ...)."""
 
 
@@ -100,6 +101,7 @@ def _pdo_category(pdo: Pdo, strings: _Strings) -> bytes:
         if w.is_gap:
             data += _PDO_ENTRY.pack(0, 0, 0, 0, w.bit_len, 0)
         else:
+            assert w.type is not None           # only gaps have no type
             data += _PDO_ENTRY.pack(w.index, w.subindex, strings.intern(w.name), w.type.coe_code, w.bit_len, 0)
     return bytes(data)
 

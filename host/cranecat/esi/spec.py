@@ -43,6 +43,7 @@ class _Ctx:
         self.file, self.path, self.line = file, path, line
 
     def child(self, container: Any, key: Any, label: str | None = None) -> "_Ctx":
+        line: int | None
         if isinstance(container, YMap):
             line = container.line_of(key)
         elif isinstance(container, YSeq):
@@ -59,7 +60,7 @@ class _Ctx:
 
 # ---- small typed getters -------------------------------------------------------------
 
-def _mapping(value: Any, ctx: _Ctx, allowed: set[str], required: set[str] = frozenset()) -> YMap:
+def _mapping(value: Any, ctx: _Ctx, allowed: set[str], required: frozenset[str] | set[str] = frozenset()) -> YMap:
     if not isinstance(value, YMap):
         raise ctx.error(f"expected a mapping, got {_kind(value)}")
     for key in value:
@@ -400,6 +401,9 @@ def _dc(m: YMap, ctx: _Ctx) -> tuple[DcOpMode, ...]:
     return tuple(modes)
 
 
+MAX_PDO_ENTRIES = 255
+
+
 def _pdo(value: Any, ctx: _Ctx, direction: str) -> Pdo:
     m = _mapping(value, ctx, {"index", "name", "sm", "object", "entries", "fixed", "mandatory"},
                  {"index", "name", "sm", "object", "entries"})
@@ -414,11 +418,16 @@ def _pdo(value: Any, ctx: _Ctx, direction: str) -> Pdo:
         entry = _entry(item, ectx.child(items, i), offset, names)
         entries.append(entry)
         offset += entry.size
-    return Pdo(
+    pdo = Pdo(
         direction=direction, index=index, name=_sii_text(m, "name", ctx),
         sm=_int(m, "sm", ctx, 0, 15), object_index=_int(m, "object", ctx, 1, 0xFFFF),
         entries=tuple(entries), fixed=_bool(m, "fixed", ctx, True), mandatory=_bool(m, "mandatory", ctx, True),
     )
+    mapped = len(pdo.wire_entries())
+    if mapped > MAX_PDO_ENTRIES:      # the SII PDO category counts its entries in one byte
+        raise ectx.error(f"{mapped} mapped entries (bit fields and gaps included); "
+                         f"an SII PDO holds at most {MAX_PDO_ENTRIES}")
+    return pdo
 
 
 def _claim_name(name: str, names: dict[str, str], ctx: _Ctx) -> None:
@@ -507,7 +516,8 @@ def _bits(value: Any, ctx: _Ctx, word, names: dict[str, str]) -> tuple[BitField,
         new = BitField(name=name, shift=shift, width=dtype.bits, type=dtype, description=_str(m, "description", c, ""))
         for old in fields:
             if new.mask & old.mask:
-                raise c.child(m, "bit").error(f"{name!r} overlaps {old.name!r} (bits {old.shift}..{old.shift + old.width - 1})")
+                raise c.child(m, "bit").error(
+                    f"{name!r} overlaps {old.name!r} (bits {old.shift}..{old.shift + old.width - 1})")
         fields.append(new)
     return tuple(fields)
 
@@ -516,7 +526,7 @@ def _check_generated_names(segment: Segment, dev_list: YSeq, ctx: _Ctx) -> None:
     """The C header must not define one macro twice (word `a` bit `b_c` vs word `a_b` bit `c`)."""
     from cranecat.esi.cheader import GLOBAL_MACROS, device_macro_names
 
-    owner = {name: None for name in GLOBAL_MACROS}
+    owner: dict[str, int | None] = {name: None for name in GLOBAL_MACROS}
     for i, dev in enumerate(segment.devices):
         for macro in device_macro_names(segment, dev):
             if macro in owner:

@@ -22,7 +22,7 @@ from collections.abc import Iterator, Sequence
 
 from cranecat.emu.control import send_command
 
-from .netns import VethSegment
+from cranecat.netns import VethSegment
 
 Fault = Iterator[float]
 
@@ -78,7 +78,7 @@ class FaultInjector:
                 raise RuntimeError(f"emulator not ready within {self.ready_timeout_s:g} s")
             yield 0.005
         if self.rt_priority:
-            from .realtime import set_fifo
+            from cranecat.realtime import set_fifo
 
             set_fifo(self.process.pid, self.rt_priority)
 
