@@ -130,6 +130,22 @@ def test_strict_mode_drops_to_safeop_on_watchdog_expiry(strict_bus, clock):
     assert (status, code) == (al.SAFEOP | al.ERROR_FLAG, al.SYNC_MANAGER_WATCHDOG)
 
 
+def test_after_a_watchdog_drop_the_output_sm_stops_counting_until_acknowledged(strict_bus, clock):
+    bus = strict_bus
+    bus.configure_process_data()
+    for station in (0x1001, 0x1002):
+        _request(bus, station, al.PREOP)
+        _request(bus, station, al.SAFEOP)
+    assert bus.one(fr.LRW, 0, bytes(bus.iomap_size))[1] == 6
+    assert _request(bus, 0x1001, al.OP) == (al.OP, 0)
+    clock.advance(0.2)                      # slave 1 (OP) drops; slave 2 stays in SAFEOP
+    assert bus.one(fr.LRW, 0, bytes(bus.iomap_size))[1] == 1 + 3     # slave 1: inputs only
+    assert bus.one(fr.LRW, 0, bytes(bus.iomap_size))[1] == 4
+    assert _request(bus, 0x1001, al.SAFEOP | al.ERROR_FLAG) == (al.SAFEOP, 0)
+    assert bus.one(fr.LRW, 0, bytes(bus.iomap_size))[1] == 6
+    assert _request(bus, 0x1001, al.OP) == (al.OP, 0)
+
+
 def test_dl_status_shows_links_per_port(bus):
     bus.assign_stations()
     first, = struct.unpack("<H", bus.fprd(0x1001, reg.DL_STATUS, 2)[0])

@@ -183,6 +183,30 @@ def test_lost_reply_and_retransmission_over_the_wire(netns_emulator, soem_run):
     assert "retransmissions=1" in counters and "lost_replies=1" in counters
 
 
+RAW_LOCAL_MAC = """
+import socket, sys
+from cranecat.emu import frame as fr
+sock = socket.socket(socket.AF_PACKET, socket.SOCK_RAW, socket.htons(0x88A4))
+sock.bind((sys.argv[1], 0x88A4))
+sock.settimeout(1.0)
+# 02:..: a locally administered (e.g. randomised) NIC address already has bit 0x02 set
+request = fr.build_frame([(fr.BRD, 0x5A, 0x0000 << 16, bytes(2))], src=bytes([0x02, 0x11, 0x22, 0x33, 0x44, 0x55]))
+sock.send(request)
+reply = sock.recv(2048)
+print(reply[6:12].hex(), fr.parse_reply(reply)[0][4])
+"""
+
+
+def test_a_master_with_a_locally_administered_source_mac_gets_replies(netns_emulator, soem_run):
+    done = subprocess.run(["ip", "netns", "exec", NS, sys.executable, "-c", RAW_LOCAL_MAC, MASTER_IF],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    source, wkc = done.stdout.split()
+    assert source == "021122334455"               # bit 0x02 was already set: unchanged
+    slaves = int(netns_emulator["ready"].split("slaves=")[1].split()[0])
+    assert int(wkc) == slaves                      # every slave read the broadcast
+
+
 def test_sigusr1_unplugs_and_sigusr2_replugs_the_input_slave(netns_emulator, soem_run):
     from cranecat.emu.control import send_command
     proc, path = netns_emulator["proc"], netns_emulator["control"]

@@ -65,12 +65,25 @@ def test_busy_until_the_read_time_has_passed(clock):
     assert product == parse(bytes(bus.segment.slaves[0].image.data)).product_code
 
 
-def test_address_beyond_the_eeprom_nacks_and_nop_clears_the_error(bus):
+def test_reads_past_the_image_wrap_like_the_4_kib_chip(bus):
+    """A 24C32-class EEPROM acknowledges every address and ignores the bits above 4 KiB."""
     bus.assign_stations()
-    _command(bus, 0x1001, ee.CMD_READ, 0x0800)                 # 4096-byte image: 2048 words
-    assert _status(bus, 0x1001) & ee.ERROR_ACK_COMMAND
-    _command(bus, 0x1001, ee.CMD_NOP, 0)
+    image = bytes(bus.segment.slaves[0].image.data)
+    assert _read_words(bus, 0x1001, 0x0800) == image[0:8]          # 4096-byte image: 2048 words
     assert not _status(bus, 0x1001) & ee.ERROR_ACK_COMMAND
+    assert _read_words(bus, 0x1001, 0x07FE) == image[0x0FFC:0x1000] + image[0:4]   # rolls over
+    assert _read_words(bus, 0x1001, 0x8808) == image[0x10:0x18]    # 16-bit byte address: wraps
+
+
+def test_a_short_image_reads_erased_bytes_up_to_the_chip_size(clock, tmp_path):
+    image = default_image_path("output_slave").read_bytes()[:0x400]
+    path = tmp_path / "short.bin"
+    path.write_bytes(image)
+    bus = make_bus(clock, timing=TIMING, sii_paths={"output_slave": path})
+    bus.assign_stations()
+    assert _read_words(bus, 0x1001, 0x01FE) == image[0x3FC:0x400] + b"\xff" * 4
+    assert _read_words(bus, 0x1001, 0x0600) == b"\xff" * 8
+    assert _read_words(bus, 0x1001, 0x0800) == image[0:8]
 
 
 def test_write_needs_write_enable_and_persists(tmp_path, clock):

@@ -98,15 +98,11 @@ class SiiInterface:
         self.status &= ~BUSY
         self.commands_executed += 1
         if command == CMD_READ:
-            data = self.image.read(address, 8)
-            if data is None:
-                self.status |= ERROR_ACK_COMMAND         # no ACK from the EEPROM
-            else:
-                self.mem[reg.EEPROM_DATA:reg.EEPROM_DATA + 8] = data
+            # two address bytes go out on I2C: the chip sees the low 16 bits of the byte address
+            self.mem[reg.EEPROM_DATA:reg.EEPROM_DATA + 8] = self.image.read(address & 0x7FFF, 8)
         elif command == CMD_WRITE:
             word = bytes(self.mem[reg.EEPROM_DATA:reg.EEPROM_DATA + 2])
-            if not self.image.write_word(address, word):
-                self.status |= ERROR_ACK_COMMAND
+            self.image.write_word(address & 0x7FFF, word)
         elif command == CMD_RELOAD:
             if self.reload_config():
                 self.status &= ~CHECKSUM_ERROR

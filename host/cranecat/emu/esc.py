@@ -80,6 +80,7 @@ class Esc:
         self.sms = [None] * reg.LAN9252_SMS
         self.active_sms = []
         self.fmmus = []
+        self.output_sm_deactivated = False
         self._t0 = self.clock()
         self._publish_al()
         self.refresh(self.clock())
@@ -138,6 +139,9 @@ class Esc:
         accepted = True
         for sm in self.active_sms:
             if sm.overlaps(address, len(data)):
+                if self.output_sm_deactivated and sm.config.ecat_writes and not sm.config.mailbox:
+                    accepted = False
+                    continue
                 ok, completed = sm.ecat_write(address, data)
                 accepted &= ok
                 if completed and sm.config.triggers_watchdog:
@@ -169,6 +173,8 @@ class Esc:
         now = self.clock()
         if _overlaps(start, end, reg.AL_CONTROL, reg.AL_CONTROL + 2):
             self.al.request(struct.unpack_from("<H", self.mem, reg.AL_CONTROL)[0])
+            if not self.al.al.error:
+                self.output_sm_deactivated = False
             self._publish_al()
         if _overlaps(start, end, reg.RX_ERROR_COUNTERS, reg.RX_ERROR_COUNTERS_END):
             self.mem[reg.RX_ERROR_COUNTERS:reg.RX_ERROR_COUNTERS_END] = bytes(
@@ -326,7 +332,13 @@ class Esc:
         ticks, = struct.unpack_from("<H", self.mem, reg.WD_TIME_PD)
         armed = any(sm.config.triggers_watchdog and sm.config.ecat_writes for sm in self.active_sms)
         if self.watchdog.update(now_s, watchdog_period_s(divider, ticks), armed):
+            was = self.al.al.state
             self.al.local_error(al_mod.SAFEOP, al_mod.SYNC_MANAGER_WATCHDOG)
+            if self.al.al.state != was:
+                # The slave stack deactivates the output SM (PDI control 0x0807 + 8n bit 0) on
+                # its way down: master writes are refused and no longer count in the WKC
+                # until the error is acknowledged (ETG.1000.6).
+                self.output_sm_deactivated = True
             self._publish_al()
         self.mem[reg.WD_STATUS_PD] = 1 if self.watchdog.status_ok else 0
         self.mem[reg.WD_COUNTER_PD] = self.watchdog.expiry_count

@@ -19,7 +19,7 @@ from pathlib import Path
 from . import control
 from .apps import PdiPort
 from .build import EmulatedSegment
-from .frame import ETHERTYPE_ECAT, SOURCE_MAC_RETURNED
+from .frame import ETHERTYPE_ECAT
 
 class ControlSocketError(OSError):
     """The --control socket could not be created."""
@@ -179,8 +179,11 @@ class EmulatorServer:
             except BlockingIOError:
                 return
             received_ns = time.perf_counter_ns()
-            if address[2] == PACKET_OUTGOING or len(data) < 14 or data[6] & SOURCE_MAC_RETURNED:
-                continue         # our own transmission, or a frame already processed by a slave
+            # Only our own transmissions are skipped: an ESC processes every 0x88A4 frame,
+            # whatever its source MAC (a locally administered one already has bit 0x02 set),
+            # and only sets SOURCE_MAC_RETURNED on the way back.
+            if address[2] == PACKET_OUTGOING or len(data) < 14:
+                continue
             reply = self.segment.handle(data)
             if reply is not None:
                 try:

@@ -42,7 +42,14 @@ def process_data_sm(sii: SiiImage, sm_type: int) -> ProcessDataSm | None:
 
 
 class EepromImage:
-    """The EEPROM contents as a word-addressable store, optionally persisted to a file."""
+    """The EEPROM contents as a word-addressable store, optionally persisted to a file.
+
+    The chip is a 4 KiB I2C EEPROM (24C32 class) or the next power of two that holds the
+    image: it acknowledges every address, ignores the address bits above its size (so an
+    address past the end wraps to the start, also in the middle of an 8-byte read) and reads
+    0xFF where the image file ends before the chip does."""
+
+    CHIP_MIN_BYTES = 4096
 
     def __init__(self, image: bytes, persist_path: Path | None = None):
         if len(image) % 2:
@@ -50,6 +57,9 @@ class EepromImage:
         self.data = bytearray(image)
         self.persist_path = persist_path
         self.dirty = False
+        self.capacity = self.CHIP_MIN_BYTES
+        while self.capacity < len(self.data):
+            self.capacity *= 2
 
     @classmethod
     def load(cls, path: Path, persist_path: Path | None = None) -> "EepromImage":
@@ -60,18 +70,20 @@ class EepromImage:
     def words(self) -> int:
         return len(self.data) // 2
 
-    def read(self, word_address: int, n_bytes: int) -> bytes | None:
-        """n_bytes from word_address; None when the address lies outside the EEPROM (NACK)."""
+    def _byte(self, address: int) -> int:
+        address %= self.capacity
+        return self.data[address] if address < len(self.data) else 0xFF
+
+    def read(self, word_address: int, n_bytes: int) -> bytes:
+        """n_bytes from word_address as the chip returns them (wrapping, 0xFF past the file)."""
         start = word_address * 2
-        if word_address >= self.words:
-            return None
-        chunk = bytes(self.data[start:start + n_bytes])
-        return chunk + b"\xff" * (n_bytes - len(chunk))     # the last read runs past the end
+        return bytes(self._byte(start + i) for i in range(n_bytes))
 
     def write_word(self, word_address: int, value: bytes) -> bool:
-        if word_address >= self.words:
-            return False
-        self.data[word_address * 2: word_address * 2 + 2] = value[:2]
+        start = (word_address * 2) % self.capacity
+        if start + 2 > len(self.data):                  # the chip is larger than the file
+            self.data.extend(b"\xff" * (start + 2 - len(self.data)))
+        self.data[start:start + 2] = value[:2]
         self.dirty = True
         return True
 
