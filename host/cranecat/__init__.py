@@ -6,6 +6,7 @@ __version__ = "0.1.0"
 # Repository root when running from a checkout (host/cranecat/__init__.py -> repo/).
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_YAML = REPO_ROOT / "esi" / "slaves.yaml"
+DEFAULT_SEGMENT_YAML = REPO_ROOT / "esi" / "segment.yaml"
 
 # Compiled control hot path, when built from the current sources (see cranecat/speedups).
 from cranecat import speedups as _speedups  # noqa: E402

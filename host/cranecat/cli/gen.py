@@ -5,13 +5,16 @@ import argparse
 import os
 from pathlib import Path
 
-from cranecat import DEFAULT_YAML, REPO_ROOT
+from cranecat import DEFAULT_SEGMENT_YAML, DEFAULT_YAML, REPO_ROOT
 
 HELP = """\
 Generate every artefact of the PDO contract from one YAML file:
   ESI XML (esi/generated/cranecat.xml), SII EEPROM images (esi/generated/<NAME>.bin),
   the firmware header (firmware/lib/pdo/cranecat_pdo.h) and the host layout
-  (host/cranecat/pdo/generated_layout.py).
+  (host/cranecat/pdo/generated_layout.py); from the crane's bus (esi/segment.yaml,
+  validated against the PDO YAML) the layout of every position
+  (host/cranecat/pdo/generated_segment.py) and SII images of the third-party devices
+  for the emulator (esi/generated/EK1818.bin, EL3255.bin).
 
 With no options it reads esi/slaves.yaml and writes those default places. Files whose
 contents are unchanged are left alone (reported as "unchanged").
@@ -31,6 +34,9 @@ def register(subparsers, summary: str = "") -> None:
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--yaml", type=Path, default=None, metavar="FILE",
                    help=f"PDO contract YAML (default: {os.path.relpath(DEFAULT_YAML, REPO_ROOT)})")
+    p.add_argument("--segment", type=Path, default=None, metavar="FILE",
+                   help=f"bus description (default: {os.path.relpath(DEFAULT_SEGMENT_YAML, REPO_ROOT)} "
+                        "with the default --yaml; none with another --yaml)")
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="write every output flat into DIR instead of the default places")
     p.add_argument("--check", action="store_true",
@@ -57,9 +63,16 @@ def run(args) -> int:
     if args.yaml is not None and args.out is None and args.yaml.resolve() != DEFAULT_YAML.resolve():
         raise CliError(f"--yaml {args.yaml} needs --out DIR: the default places hold the "
                        f"outputs of {os.path.relpath(DEFAULT_YAML, REPO_ROOT)} (firmware header, host layout)")
+    bus_path = args.segment
+    if bus_path is None and args.yaml is None:
+        bus_path = DEFAULT_SEGMENT_YAML
     try:
         segment = load_segment(yaml_path)
-        outputs = generate.plan(segment, yaml_path, args.out)
+        bus = None
+        if bus_path is not None:
+            from cranecat.esi.segment_spec import load_bus
+            bus = load_bus(bus_path, segment)
+        outputs = generate.plan(segment, yaml_path, args.out, bus=bus, bus_path=bus_path)
     except SpecError as exc:
         raise CliError(str(exc), 2) from None
 

@@ -16,6 +16,7 @@ from cranecat.esi.model import Segment
 
 HEADER_NAME = "cranecat_pdo.h"
 LAYOUT_NAME = "generated_layout.py"
+SEGMENT_LAYOUT_NAME = "generated_segment.py"
 # Default places (docs/CONTRACTS.md), relative to the repository root.
 DEFAULT_DIRS = {
     "esi": Path("esi/generated"),
@@ -55,10 +56,24 @@ def render_all(segment: Segment, yaml_path: Path) -> list[tuple[str, str, bytes]
     return items
 
 
+def render_bus(bus, bus_path: Path) -> list[tuple[str, str, bytes]]:
+    """Outputs of esi/segment.yaml: SII images of the third-party devices, the bus layout."""
+    from cranecat.esi import segment_layout, sii
+
+    items: list[tuple[str, str, bytes]] = []
+    for tp in bus.third_party:
+        items.append(("sii", f"{tp.name}.bin", sii.encode(tp.segment, tp.device)))
+    items.append(("layout", SEGMENT_LAYOUT_NAME, segment_layout.render(bus, source_name(bus_path)).encode()))
+    return items
+
+
 def plan(segment: Segment, yaml_path: Path, out_dir: Path | None = None,
-         root: Path = REPO_ROOT) -> list[Output]:
+         root: Path = REPO_ROOT, bus=None, bus_path: Path | None = None) -> list[Output]:
     outputs = []
-    for kind, name, data in render_all(segment, yaml_path):
+    items = render_all(segment, yaml_path)
+    if bus is not None:
+        items += render_bus(bus, bus_path or Path(bus.source))
+    for kind, name, data in items:
         directory = out_dir if out_dir is not None else root / DEFAULT_DIRS[kind]
         outputs.append(Output(kind, directory / name, data))
     return outputs

@@ -28,6 +28,7 @@ class BitField:
     width: int
     type: DataType
     description: str = ""
+    subindex: int | None = None     # CoE subindex; None: next after the previous entry
 
     @property
     def mask(self) -> int:
@@ -46,6 +47,7 @@ class Entry:
     max: float | int | None = None
     neutral: float | int | None = None
     bits: tuple[BitField, ...] = ()
+    subindex: int | None = None     # CoE subindex; None: next after the previous entry
 
     @property
     def size(self) -> int:
@@ -89,20 +91,20 @@ class Pdo:
         out: list[WireEntry] = []
         sub = 0
 
-        def mapped(name: str, dtype: DataType, bit_len: int) -> None:
+        def mapped(name: str, dtype: DataType, bit_len: int, subindex: int | None) -> None:
             nonlocal sub
-            sub += 1
+            sub = sub + 1 if subindex is None else subindex
             out.append(WireEntry(self.object_index, sub, name, dtype, bit_len))
 
         for entry in self.entries:
             if not entry.bits:
-                mapped(entry.name, entry.type, entry.type.bits)
+                mapped(entry.name, entry.type, entry.type.bits, entry.subindex)
                 continue
             pos = 0
             for bit in sorted(entry.bits, key=lambda b: b.shift):
                 if bit.shift > pos:  # unused bits travel as an unnamed gap entry
                     out.append(WireEntry(0, 0, "", None, bit.shift - pos))
-                mapped(bit.name, bit.type, bit.width)
+                mapped(bit.name, bit.type, bit.width, bit.subindex)
                 pos = bit.shift + bit.width
             if pos < entry.type.bits:
                 out.append(WireEntry(0, 0, "", None, entry.type.bits - pos))
@@ -125,6 +127,23 @@ class SyncManager:
     @property
     def esi_text(self) -> str:
         return SM_KINDS[self.kind][1]
+
+
+@dataclass(frozen=True)
+class Mailbox:
+    """Standard mailbox (SII words 0x18..0x1C) and the CoE details of the General category."""
+    out_start: int                  # SM0: master -> slave
+    out_size: int
+    in_start: int                   # SM1: slave -> master
+    in_size: int
+    protocols: int                  # SII word 0x1C bits: 0x04 CoE
+    coe_details: int = 0            # General byte 5: 0x01 SDO, 0x02 SDO info, 0x04 PDO assign,
+                                    # 0x08 PDO config, 0x10 upload at startup, 0x20 complete access
+
+
+MAILBOX_PROTOCOLS = {"AoE": 0x01, "EoE": 0x02, "CoE": 0x04, "FoE": 0x08, "SoE": 0x10, "VoE": 0x20}
+COE_DETAILS = {"sdo": 0x01, "sdo_info": 0x02, "pdo_assign": 0x04, "pdo_config": 0x08,
+               "upload_at_startup": 0x10, "complete_access": 0x20}
 
 
 @dataclass(frozen=True)
@@ -154,9 +173,16 @@ class Device:
     dc: tuple[DcOpMode, ...]
     position: int
     physics: str = "YY"
+    vendor_id: int | None = None    # None: the segment's vendor
+    mailbox: Mailbox | None = None
+    pdo_list: tuple[Pdo, ...] = ()  # every PDO in SII order when a direction has several
 
     def pdo(self, direction: str) -> Pdo | None:
         return self.pdos.get(direction)
+
+    @property
+    def all_pdos(self) -> tuple[Pdo, ...]:
+        return self.pdo_list or tuple(self.pdos[d] for d in ("tx", "rx") if d in self.pdos)
 
 
 @dataclass(frozen=True)

@@ -110,7 +110,9 @@ def _general(device: Device, group_idx: int, order_idx: int, name_idx: int, grou
         ports |= PHYSICS_PORT_CODES[ch] << (4 * i)
     data = bytearray(GENERAL_BYTES)
     data[0], data[2], data[3] = group_idx, order_idx, name_idx   # [1] image: none
-    # [5..11] CoE/FoE/EoE/SoE/DS402/sysman/flags: no mailbox protocols, so all zero.
+    # [5..11] CoE/FoE/EoE/SoE/DS402/sysman/flags: only the CoE details are ever set here.
+    if device.mailbox is not None:
+        data[5] = device.mailbox.coe_details
     data[0x0E] = group_name_idx          # second group index (Easy Configurator: group name)
     struct.pack_into("<H", data, 0x10, ports)
     return bytes(data)
@@ -121,7 +123,13 @@ def encode(segment: Segment, device: Device) -> bytes:
     header = bytearray(CATEGORIES_START)
     header[: len(device.config_data)] = device.config_data
     header[HEADER_CRC_BYTES] = crc8(bytes(header[:HEADER_CRC_BYTES]))
-    struct.pack_into("<IIII", header, IDENTITY_OFFSET, segment.vendor_id, device.product_code, device.revision, 0)
+    vendor_id = device.vendor_id if device.vendor_id is not None else segment.vendor_id
+    struct.pack_into("<IIII", header, IDENTITY_OFFSET, vendor_id, device.product_code, device.revision, 0)
+    if device.mailbox is not None:
+        mbx = device.mailbox          # bootstrap = standard mailbox (no firmware update here)
+        for offset in (0x28, 0x30):
+            struct.pack_into("<HHHH", header, offset, mbx.out_start, mbx.out_size, mbx.in_start, mbx.in_size)
+        struct.pack_into("<H", header, 0x38, mbx.protocols)
     struct.pack_into("<HH", header, 0x7C, segment.eeprom_bytes * 8 // 1024 - 1, SII_VERSION)
 
     strings = _Strings()
@@ -137,8 +145,13 @@ def encode(segment: Segment, device: Device) -> bytes:
         dc += _DC.pack(om.cycle_time_sync0, om.shift_time_sync0, om.shift_time_sync1,
                        om.cycle_time_sync1_factor or 0, om.assign_activate,
                        om.cycle_time_sync0_factor or 0, n, d)
-    pdo_cats = [(cat, _pdo_category(device.pdos[d], strings))
-                for cat, d in ((CAT_TXPDO, "tx"), (CAT_RXPDO, "rx")) if d in device.pdos]
+    # All PDOs of one direction in one category: SOEM's SII reader only walks the first
+    # category of each type.
+    pdo_cats = []
+    for cat, direction in ((CAT_TXPDO, "tx"), (CAT_RXPDO, "rx")):
+        pdos = [p for p in device.all_pdos if p.direction == direction]
+        if pdos:
+            pdo_cats.append((cat, b"".join(_pdo_category(p, strings) for p in pdos)))
 
     fmmu = bytes(FMMU_USAGE[u] for u in device.fmmu)
     syncm = b"".join(_SM.pack(sm.start, sm.length, sm.control, 0, int(sm.enable), sm.sii_type)

@@ -375,8 +375,8 @@ def _type(m: YMap, ctx: _Ctx, default: str | None = None):
 
 
 def _entry(value: Any, ctx: _Ctx, offset: int, names: dict[str, str]) -> Entry:
-    m = _mapping(value, ctx, {"name", "type", "unit", "description", "min", "max", "neutral", "bits"},
-                 {"name", "type"})
+    m = _mapping(value, ctx, {"name", "type", "unit", "description", "min", "max", "neutral", "bits",
+                              "subindex"}, {"name", "type"})
     name = _identifier(m, "name", ctx)
     _claim_name(name, names, ctx.child(m, "name"))
     dtype = _type(m, ctx)
@@ -397,6 +397,7 @@ def _entry(value: Any, ctx: _Ctx, offset: int, names: dict[str, str]) -> Entry:
         raise ctx.child(m, "unit").error(f"{unit!r}: a unit is one line of printable ASCII")
     return Entry(name=name, type=dtype, offset=offset, unit=unit,
                  description=_str(m, "description", ctx, ""), bits=bits,
+                 subindex=_int(m, "subindex", ctx, 1, 0xFF, None),
                  **(dict(zip(("min", "max", "neutral"), lim)) if lim else {}))
 
 
@@ -430,7 +431,7 @@ def _bits(value: Any, ctx: _Ctx, word, names: dict[str, str]) -> tuple[BitField,
     fields: list[BitField] = []
     for i, item in enumerate(items):
         c = ctx.child(items, i)
-        m = _mapping(item, c, {"name", "bit", "type", "description"}, {"name", "bit"})
+        m = _mapping(item, c, {"name", "bit", "type", "description", "subindex"}, {"name", "bit"})
         name = _identifier(m, "name", c)
         _claim_name(name, names, c.child(m, "name"))
         dtype = _type(m, c, "BOOL")
@@ -440,7 +441,8 @@ def _bits(value: Any, ctx: _Ctx, word, names: dict[str, str]) -> tuple[BitField,
         if shift + dtype.bits > word.bits:
             raise c.child(m, "bit").error(
                 f"bits {shift}..{shift + dtype.bits - 1} exceed the {word.bits}-bit {word.name} word")
-        new = BitField(name=name, shift=shift, width=dtype.bits, type=dtype, description=_str(m, "description", c, ""))
+        new = BitField(name=name, shift=shift, width=dtype.bits, type=dtype, description=_str(m, "description", c, ""),
+                       subindex=_int(m, "subindex", c, 1, 0xFF, None))
         for old in fields:
             if new.mask & old.mask:
                 raise c.child(m, "bit").error(f"{name!r} overlaps {old.name!r} (bits {old.shift}..{old.shift + old.width - 1})")
