@@ -31,7 +31,7 @@ def test_committed_outputs_are_current():
 
 def test_default_check_reads_slaves_yaml_and_default_places(capsys):
     assert main(["gen", "--check"]) == 0
-    assert "all 5 generated files are up to date" in capsys.readouterr().out
+    assert "all 8 generated files are up to date" in capsys.readouterr().out     # + esi/segment.yaml: 2 SII, 1 layout
 
 
 def test_out_writes_flat_then_reports_unchanged_without_touching(tmp_path, capsys):
