@@ -82,7 +82,7 @@ def netns_emulator(tmp_path_factory):
             _ip("-n", NS, "link", "set", name, "up")
         _wait_link_up((MASTER_IF, EMU_IF))
         proc = subprocess.Popen(["ip", "netns", "exec", NS, sys.executable, "-m", "cranecat.emu",
-                                 "--iface", EMU_IF, "--app", "plant", "--control", control],
+                                 "--iface", EMU_IF, "--segment", "bench", "--app", "plant", "--control", control],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         try:
             ready = _wait_ready(proc)

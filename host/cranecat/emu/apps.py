@@ -47,6 +47,21 @@ class PdiPort:
     def write_inputs(self, data: bytes) -> None:
         self._esc.pdi_write_inputs(data)
 
+    # mailbox SyncManagers (slaves with a mailbox: cranecat.emu.beckhoff)
+    @property
+    def al_state(self) -> int:
+        return self._esc.al_state
+
+    def read_mailbox(self) -> bytes | None:
+        return self._esc.pdi_read_mailbox()
+
+    def write_mailbox(self, data: bytes) -> bool:
+        return self._esc.pdi_write_mailbox(data)
+
+    @property
+    def mailbox_in_size(self) -> int:
+        return self._esc.mailbox_in_size
+
 
 class SlaveApplication(Protocol):
     def step(self, pdi: PdiPort, now_s: float) -> None: ...

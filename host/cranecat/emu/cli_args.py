@@ -12,6 +12,12 @@ class EmuStartError(Exception):
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--iface", required=True, help="network interface to serve (AF_PACKET, EtherType 0x88A4)")
+    parser.add_argument("--segment", choices=("crane", "bench"), default="crane",
+                        help="crane (default): the bus of esi/segment.yaml, Beckhoff control box (EK1818, "
+                             "EL3255 with CoE) then our two slaves; bench: only our two slaves")
+    parser.add_argument("--box-script", type=Path, metavar="FILE",
+                        help="drive the emulated control box: lines `T_S SIGNAL VALUE` in firmware seconds "
+                             "(left_x 20000, left_x.error 1, auto_selector 1, ...)")
     parser.add_argument("--app", choices=("plant", "loopback"), default="plant",
                         help="application side of the slaves (default: plant firmware models + crane plant)")
     parser.add_argument("--al-mode", choices=("emulation", "strict"), default="emulation",
@@ -34,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from .apps import PlantSetup
-    from .build import build_segment
+    from .build import bench_devices, build_segment, crane_devices
     from .server import ControlSocketError, EmulatorServer, ServerOptions
 
     app = args.app
@@ -50,11 +56,14 @@ def run(args: argparse.Namespace) -> int:
         args.eeprom_dir.mkdir(parents=True, exist_ok=True)
     setup = PlantSetup(seed=args.seed, params_path=args.plant_params, scenario=args.scenario,
                        controller=args.controller)
+    sii_paths = {"output_slave": args.sii_output, "input_slave": args.sii_input}
+    if args.box_script is not None and args.segment != "crane":
+        raise EmuStartError("--box-script needs the crane segment (the bench has no control box)")
     try:
-        emulated = build_segment(app=app, strict=args.al_mode == "strict",
-                                 sii_paths={"output_slave": args.sii_output, "input_slave": args.sii_input},
-                                 eeprom_dir=args.eeprom_dir, plant_setup=setup)
-    except (FileNotFoundError, ValueError) as exc:
+        devices = crane_devices(sii_paths) if args.segment == "crane" else bench_devices(sii_paths)
+        emulated = build_segment(app=app, strict=args.al_mode == "strict", devices=devices,
+                                 eeprom_dir=args.eeprom_dir, plant_setup=setup, box_script=args.box_script)
+    except (FileNotFoundError, ValueError, OSError) as exc:
         raise EmuStartError(str(exc)) from exc
     options = ServerOptions(iface=args.iface, control_path=args.control, ready_file=args.ready_file,
                             app_period_s=args.app_period_ms / 1000.0, verbose=args.verbose,

@@ -1,7 +1,7 @@
 """Run-time control of a running emulator over a UNIX stream socket: one command line in,
 one reply line out ("ok ..." / "error ...").
 
-    unplug N | plug N [reset] | drop-replies N | status | restart-apps
+    unplug N | plug N [reset] | drop-replies N | status | restart-apps | box [SIGNAL VALUE]
 """
 from __future__ import annotations
 
@@ -39,6 +39,17 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
             if after_restart is not None:
                 after_restart()
             return "ok applications restarted"
+        if verb == "box" and len(args) in (0, 2):
+            if emulated.box is None:
+                return "error no control box in this segment (--segment bench)"
+            if args:
+                emulated.box.set(args[0], args[1])
+            return "ok box " + emulated.box.summary()
+        if verb == "sdo" and len(args) == 1:
+            app = emulated.applications.get(args[0])
+            if getattr(app, "sdo", None) is None:
+                return f"error {args[0]!r} has no CoE mailbox"
+            return f"ok {args[0]} {app.sdo.counters.summary()} mbx_received={app.mailbox.counters.received}"
         if verb == "status" and not args:
             segment.refresh(segment.clock())
             stats = segment.stats
@@ -48,7 +59,8 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
             return "ok " + " | ".join([counters] + [describe(emulated, n) for n in range(len(segment.slaves))])
     except ValueError as exc:
         return f"error {exc}"
-    return f"error unknown command {line.strip()!r} (unplug N, plug N [reset], drop-replies N, status, restart-apps)"
+    return (f"error unknown command {line.strip()!r} (unplug N, plug N [reset], drop-replies N, status, "
+            "restart-apps, box [SIGNAL VALUE], sdo KEY)")
 
 
 def describe(emulated: "EmulatedSegment", position: int) -> str:

@@ -17,7 +17,7 @@ from .fmmu import TYPE_READ, TYPE_WRITE, Fmmu, copy_bits
 from cranecat.esi.sii import SiiImage, header_crc_ok
 
 from .sii import SM_TYPE_INPUTS, SM_TYPE_OUTPUTS, EepromImage, ProcessDataSm, process_data_sm, read_sii
-from .syncmanager import SmConfig, SyncManager
+from .syncmanager import STATUS_MAILBOX_FULL, SmConfig, SyncManager
 from .watchdog import ProcessDataWatchdog, watchdog_period_s
 
 CMD_LRD, CMD_LWR, CMD_LRW = 10, 11, 12
@@ -392,6 +392,32 @@ class Esc:
         expected = self.sii_inputs
         if expected is not None:                       # SM not configured yet: plain RAM
             self.mem[expected.start:expected.start + len(data)] = data
+
+    def _mailbox_sm(self, master_writes: bool) -> SyncManager | None:
+        return next((sm for sm in self.active_sms if sm.config.mailbox and sm.config.ecat_writes == master_writes), None)
+
+    def pdi_read_mailbox(self) -> bytes | None:
+        """A complete request the master wrote into the mailbox-out SM (SM0); None if none."""
+        sm = self._mailbox_sm(True)
+        if sm is None or not sm.status & STATUS_MAILBOX_FULL:
+            return None
+        data = sm.pdi_read()
+        self.mem[reg.SM_BASE + reg.SM_SIZE * sm.index + 5] = sm.status
+        return data
+
+    def pdi_write_mailbox(self, data: bytes) -> bool:
+        """Put a response into the mailbox-in SM (SM1); False while the master has not read the last one."""
+        sm = self._mailbox_sm(False)
+        if sm is None or sm.status & STATUS_MAILBOX_FULL or len(data) > sm.config.length:
+            return False
+        sm.pdi_write(data)
+        self.mem[reg.SM_BASE + reg.SM_SIZE * sm.index + 5] = sm.status
+        return True
+
+    @property
+    def mailbox_in_size(self) -> int:
+        sm = self._mailbox_sm(False)
+        return sm.config.length if sm is not None else 0
 
     @property
     def output_size(self) -> int:

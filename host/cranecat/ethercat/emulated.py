@@ -106,6 +106,8 @@ def running_emulator(segment: VethSegment, extra_args: Sequence[str] = (),
     tmp = workdir or tempfile.mkdtemp(prefix="cranecat-emu-")
     control = os.path.join(tmp, "control.sock")
     stderr_path = os.path.join(tmp, "emu.stderr")
+    if "--segment" not in extra_args:
+        extra_args = ["--segment", "bench", *extra_args]     # the emulator's default is the crane
     argv = [*segment.exec_prefix(), sys.executable, "-u", "-m", "cranecat.emu",
             "--iface", segment.emulator_iface, "--control", control, *extra_args]
     with open(stderr_path, "wb") as err:
