@@ -131,11 +131,11 @@ class Esc:
         end = address + len(data)
         if address < reg.REGISTER_AREA_SIZE:
             self._write_registers(address, data[:reg.REGISTER_AREA_SIZE - address])
-        if end <= reg.PROCESS_RAM_START:
-            return True
-        ram_start = max(address, reg.PROCESS_RAM_START)
-        ram_end = min(end, reg.MEMORY_SIZE)              # beyond 0xFFFF: writes vanish
-        self.mem[ram_start:ram_end] = data[ram_start - address:ram_end - address]
+        if end > reg.PROCESS_RAM_START:
+            ram_start = max(address, reg.PROCESS_RAM_START)
+            ram_end = min(end, reg.MEMORY_SIZE)              # beyond 0xFFFF: writes vanish
+            self.mem[ram_start:ram_end] = data[ram_start - address:ram_end - address]
+        # An SM may also sit in the register area (ET1200 digital outputs at 0x0F00).
         accepted = True
         for sm in self.active_sms:
             if sm.overlaps(address, len(data)):

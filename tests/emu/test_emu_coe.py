@@ -1,0 +1,130 @@
+"""The CoE SDO server and the mailbox framing of the emulated Beckhoff terminals."""
+from __future__ import annotations
+
+import struct
+
+import pytest
+
+from cranecat.emu import coe
+from cranecat.emu.mailbox import TYPE_COE, TYPE_ERROR, MailboxEndpoint, build, counter_of, next_counter
+
+ROOM = 128 - 6          # SM1 of the EL3255 minus the mailbox header
+
+
+def _od():
+    od = coe.ObjectDictionary()
+    od.var(0x1008, "Device name", "VISIBLE_STRING", "EL3255")
+    od.var(0x10E0, "Long text", "VISIBLE_STRING", "".join(chr(65 + n % 26) for n in range(300)), "rw")
+    od.record(0x1018, "Identity", [(1, "Vendor ID", "UDINT", 2, "ro"), (2, "Product", "UDINT", 0x0CB73052, "ro")])
+    od.record(0x8000, "AI Settings", [(7, "Enable limit 1", "BOOL", 0, "rw"), (0x13, "Limit 1", "INT", 0, "rw"),
+                                      (0x15, "Filter", "UINT", 0, "rw_preop")])
+    return od
+
+
+def _request(command, index, sub, data=b"\x00" * 4):
+    return struct.pack("<H", coe.SERVICE_SDO_REQUEST << 12) + struct.pack("<BHB", command, index, sub) + data
+
+
+def _abort(reply):
+    service = struct.unpack_from("<H", reply)[0] >> 12
+    command, = struct.unpack_from("<B", reply, 2)
+    assert service == coe.SERVICE_SDO_REQUEST and command == 0x80
+    return struct.unpack_from("<I", reply, 6)[0]
+
+
+def test_expedited_and_normal_uploads():
+    server = coe.SdoServer(_od())
+    reply = server.handle(_request(0x40, 0x1018, 2), ROOM)
+    assert reply[2] == 0x43 and struct.unpack_from("<I", reply, 6)[0] == 0x0CB73052
+    reply = server.handle(_request(0x40, 0x1008, 0), ROOM)
+    assert reply[2] == 0x41 and struct.unpack_from("<I", reply, 6)[0] == 6 and reply[10:16] == b"EL3255"
+    reply = server.handle(_request(0x40 | coe.COMPLETE_ACCESS, 0x1018, 0), ROOM)
+    assert reply[10:] == struct.pack("<BBII", 2, 0, 2, 0x0CB73052)
+    assert server.counters.uploads == 3 and server.counters.objects_read == {0x1008, 0x1018}
+
+
+def test_segmented_upload_alternates_the_toggle_and_ends_with_the_last_bit():
+    od = _od()
+    server = coe.SdoServer(od)
+    text = od.entry(0x10E0, 0).value
+    reply = server.handle(_request(0x40, 0x10E0, 0), ROOM)
+    size, = struct.unpack_from("<I", reply, 6)
+    got, toggle = bytearray(reply[10:]), 0
+    assert size == 300 and len(got) == ROOM - 10
+    while True:
+        reply = server.handle(struct.pack("<HB", coe.SERVICE_SDO_REQUEST << 12, 0x60 | toggle) + bytes(7), ROOM)
+        assert reply[2] & 0x10 == toggle
+        chunk = reply[3:]
+        if reply[2] & 0x01:
+            got += chunk[:len(chunk) - ((reply[2] >> 1) & 0x07) if len(chunk) == 7 else len(chunk)]
+            break
+        got += chunk
+        toggle ^= 0x10
+    assert bytes(got) == text and server.counters.upload_segments == 2 and server.counters.uploads == 1   # 112 + 119 + 69
+    # a toggle out of turn aborts
+    server.handle(_request(0x40, 0x10E0, 0), ROOM)
+    assert _abort(server.handle(struct.pack("<HB", coe.SERVICE_SDO_REQUEST << 12, 0x70) + bytes(7), ROOM)) == 0x05030000
+
+
+def test_downloads_expedited_and_segmented():
+    od = _od()
+    server = coe.SdoServer(od)
+    assert server.handle(_request(0x2B, 0x8000, 0x13, struct.pack("<hH", -1234, 0)), ROOM)[2] == 0x60
+    assert od.entry(0x8000, 0x13).as_int() == -1234
+    text = b"x" * 200
+    first = struct.pack("<H", coe.SERVICE_SDO_REQUEST << 12) + struct.pack("<BHBI", 0x21, 0x10E0, 0, len(text)) + text[:100]
+    assert server.handle(first, ROOM)[2] == 0x60
+    reply = server.handle(struct.pack("<HB", coe.SERVICE_SDO_REQUEST << 12, 0x00) + text[100:190], ROOM)
+    assert reply[2] == 0x20
+    reply = server.handle(struct.pack("<HB", coe.SERVICE_SDO_REQUEST << 12, 0x10 | 0x01) + text[190:], ROOM)
+    assert reply[2] == 0x30
+    assert od.entry(0x10E0, 0).value[:200] == text and server.counters.downloads == 2
+
+
+@pytest.mark.parametrize("request_bytes, code", [
+    (_request(0x40, 0x2000, 0), coe.ABORT_NO_OBJECT),
+    (_request(0x40, 0x1018, 7), coe.ABORT_NO_SUBINDEX),
+    (_request(0x23, 0x1018, 1, struct.pack("<I", 5)), coe.ABORT_READ_ONLY),
+    (_request(0x23, 0x8000, 0x13, struct.pack("<I", 5)), coe.ABORT_LENGTH_HIGH),
+    (_request(0x2F, 0x8000, 0x13, b"\x05\x00\x00\x00"), coe.ABORT_LENGTH_LOW),
+    (_request(0x2F, 0x8000, 0x07, b"\x02\x00\x00\x00"), coe.ABORT_VALUE_RANGE),
+    (_request(0x2B, 0x8000, 0x15, b"\x01\x00\x00\x00"), coe.ABORT_STATE),      # server in OP
+    (_request(0xE0, 0x1018, 0), coe.ABORT_COMMAND),
+])
+def test_abort_codes(request_bytes, code):
+    server = coe.SdoServer(_od(), state=lambda: 8)
+    assert _abort(server.handle(request_bytes, ROOM)) == code
+    assert server.counters.aborts == 1
+
+
+class _Pdi:
+    def __init__(self):
+        self.inbox, self.sent = [], []
+        self.mailbox_in_size = 128
+
+    def read_mailbox(self):
+        return self.inbox.pop(0) if self.inbox else None
+
+    def write_mailbox(self, data):
+        self.sent.append(data)
+        return True
+
+
+def test_mailbox_counter_rules_and_unknown_protocols():
+    server = coe.SdoServer(_od())
+    endpoint = MailboxEndpoint({TYPE_COE: server})
+    pdi = _Pdi()
+    request = _request(0x40, 0x1018, 1)
+    for counter in (1, 1, 2):                       # the second mailbox repeats counter 1
+        pdi.inbox.append(build(TYPE_COE, counter, request).ljust(128, b"\x00"))
+        endpoint.service(pdi)
+    assert endpoint.counters.repeated == 1 and server.counters.uploads == 2
+    pdi.inbox.append(build(4, 3, b"\x00" * 8).ljust(128, b"\x00"))      # FoE: not spoken
+    endpoint.service(pdi)
+    assert pdi.sent[-1][5] & 0x0F == TYPE_ERROR and struct.unpack_from("<HH", pdi.sent[-1], 6) == (1, 0x02)
+    counter = 3
+    for _ in range(7):                              # the master's counter wraps 7 -> 1
+        counter = next_counter(counter)
+        pdi.inbox.append(build(TYPE_COE, counter, request).ljust(128, b"\x00"))
+        endpoint.service(pdi)
+    assert [counter_of(m) for m in pdi.sent] == [1, 2, 3, 4, 5, 6, 7, 1, 2, 3]
