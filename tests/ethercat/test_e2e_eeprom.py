@@ -53,7 +53,7 @@ def test_cli_eeprom_write_then_verify_with_generated_image(emulator, tmp_path):
     r = _cli_in_namespace(emulator, "eeprom", "write", "--iface", emulator.iface, "--slave", "1", "--quiet")
     assert r.returncode == 0, r.stderr
     assert "wrote 0 word(s)" in r.stdout and "verify ok: 4096 bytes identical" in r.stdout
-    r = _cli_in_namespace(emulator, "scan", "--iface", emulator.iface)
+    r = _cli_in_namespace(emulator, "scan", "--iface", emulator.iface, "--segment", "bench")
     assert r.returncode == 0, r.stdout + r.stderr
     assert "segment matches esi/slaves.yaml" in r.stdout
     assert "inputs 20 B, outputs 14 B" in r.stdout and "inputs 54 B, outputs 2 B" in r.stdout

@@ -10,15 +10,25 @@ from cranecat.cli.main import CliError
 
 def register(subparsers, summary: str) -> None:
     p = subparsers.add_parser(
-        "run", help=summary, description=summary + ". Checks the segment against esi/slaves.yaml, "
-        "goes to OP and runs the controller every period; logs like `cranecat sim`.")
+        "run", help=summary, description=summary + ". Checks the bus against esi/segment.yaml "
+        "(the crane: Beckhoff control box EK1818 + EL3255, then the output and the input slave; "
+        "--segment bench: only our two slaves), goes to OP and runs the controller every period; "
+        "the operator is the control box (selectors, joysticks, buttons; lamps red while a selector "
+        "is on, green otherwise); logs like `cranecat sim`.")
     p.add_argument("--iface", required=True, help="network interface of the EtherCAT segment")
     p.add_argument("--mode", choices=["manual", "auto", "path"], default="path",
                    help="manual: joystick to valves; auto: Cartesian joystick (with --heave and no "
                         "joystick: hold a point while the frame tilts); path: the thesis path (default)")
     p.add_argument("--heave", action="store_true", help="heave (tilt) compensation on")
+    p.add_argument("--segment", choices=["crane", "bench"], default="crane",
+                   help="crane (default): all four slaves of esi/segment.yaml; bench: the two cranecat "
+                        "slaves without the control box")
+    p.add_argument("--operator", choices=["box", "gamepad", "script"], default=None,
+                   help="who drives: box = the control box on the bus (default on the crane); gamepad = "
+                        "a Linux joystick standing in for it (--joystick, default /dev/input/js0); "
+                        "script = the mode's scripted operator (default on the bench)")
     p.add_argument("--joystick", metavar="DEVICE",
-                   help="Linux joystick device (e.g. /dev/input/js0); default: scripted operator")
+                   help="Linux joystick device for --operator gamepad (e.g. /dev/input/js0)")
     p.add_argument("--controller", choices=["cranecat", "seed"], default="cranecat",
                    help="cranecat (improved) or seed (the PLC's logic) controller")
     p.add_argument("--period-ms", type=float, default=10.0, help="cycle period (default 10 ms, like the seed PLC)")
@@ -73,11 +83,15 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--rt-priority must be 0 (off) or 1..99", 2)
     if args.watchdog_ms < 3 * args.period_ms:
         raise CliError(f"--watchdog-ms must be at least 3 periods ({3 * args.period_ms:g} ms)", 2)
+    operator = args.operator or ("gamepad" if args.joystick else None)
+    if operator == "box" and args.segment == "bench":
+        raise CliError("--operator box needs --segment crane (the bench has no control box)", 2)
     try:
         result = run_session(
             args.iface, mode=args.mode, heave=args.heave, period_s=args.period_ms / 1000.0,
             controller=args.controller, duration_s=args.duration, watchdog_ms=args.watchdog_ms,
             joystick=args.joystick, netns=args.netns, out_dir=args.out, rt_priority=args.rt_priority,
+            segment=args.segment, operator=operator,
             progress=progress_printer(f"{args.mode}{' + heave' if args.heave else ''} on {args.iface}"),
         )
     except EtherCatError as exc:

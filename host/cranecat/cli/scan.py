@@ -1,4 +1,5 @@
-"""`cranecat scan --iface IF`: the slaves on a segment, compared with esi/slaves.yaml."""
+"""`cranecat scan --iface IF`: the slaves on a segment, compared with the crane's bus
+(esi/segment.yaml) or, with --segment bench, the two-slave bench (esi/slaves.yaml)."""
 from __future__ import annotations
 
 import argparse
@@ -12,16 +13,20 @@ def register(subparsers, summary: str) -> None:
     p.add_argument("--no-map", action="store_true",
                    help="only enumerate (config_init); skip PDO mapping, which takes the slaves to SAFEOP")
     p.add_argument("--no-sii", action="store_true", help="skip reading the SII category summary")
+    p.add_argument("--segment", choices=("crane", "bench"), default="crane",
+                   help="crane (default): compare with every position of esi/segment.yaml (control box "
+                        "first); bench: only our two slaves of esi/slaves.yaml")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from cranecat.ethercat import EtherCatError, describe_al_status, expected_segment, state_name
     from cranecat.ethercat.pysoem_bus import PysoemBus
-    from cranecat.ethercat.segment import identity_problems, size_problems
+    from cranecat.ethercat.segment import bench_hint, identity_problems, size_problems, source_of
     from cranecat.ethercat.siiscan import read_summary
 
-    expected = expected_segment()
+    expected = expected_segment(args.segment)
+    source = source_of(expected)
     bus = PysoemBus(args.iface)
     try:
         bus.open()
@@ -61,13 +66,16 @@ def run(args: argparse.Namespace) -> int:
                 print(f"    YAML      {exp.key} = {exp.name} (inputs {exp.input_bytes} B, "
                       f"outputs {exp.output_bytes} B)")
             else:
-                print("    YAML      not in esi/slaves.yaml")
+                print(f"    YAML      not in {source}")
         if problems:
-            print("MISMATCH against esi/slaves.yaml:")
+            print(f"MISMATCH against {source}:")
             for line in problems:
                 print(f"  - {line}")
+            hint = bench_hint(expected, found)
+            if hint:
+                print(hint)
             return 1
-        print("segment matches esi/slaves.yaml")
+        print(f"segment matches {source}")
         return 0
     finally:
         bus.close()

@@ -17,14 +17,15 @@ class NoSlavesError(EtherCatError):
 
 
 class SegmentMismatchError(EtherCatError):
-    """The slaves found differ from esi/slaves.yaml (count, identity or mapped sizes).
+    """The slaves found differ from the expected segment (count, identity or mapped sizes).
 
     `problems` holds one line per difference, each naming the slave, expected and found.
     """
 
-    def __init__(self, problems: Sequence[str]):
+    def __init__(self, problems: Sequence[str], source: str = "esi/slaves.yaml", hint: str = ""):
         self.problems = list(problems)
-        super().__init__("segment does not match esi/slaves.yaml:\n  " + "\n  ".join(self.problems))
+        text = f"segment does not match {source}:\n  " + "\n  ".join(self.problems)
+        super().__init__(text + (f"\n{hint}" if hint else ""))
 
 
 class StateError(EtherCatError):

@@ -25,21 +25,29 @@ class EtherCatIO:
     """SlaveIO for run_loop: one paced bus cycle per exchange() call."""
 
     def __init__(self, bus: Bus, *, pace: bool = True, state_check_s: float = 0.1,
-                 on_event: Callable[[RecoveryEvent], None] | None = None):
-        from cranecat.pdo import codec
+                 on_event: Callable[[RecoveryEvent], None] | None = None, box=None):
+        from cranecat.pdo import bus_codec, codec
+
+        from .segment import DEVICE_KEYS
 
         self.bus = bus
+        self.box = box          # ControlBox: lamps out, operator input in (the crane's bus)
         self.stats = CycleStats(bus.options.period_s)
         self.events: list[tuple[int, RecoveryEvent]] = []  # (cycle, event)
         self._on_event = on_event
         self._ticker = Ticker(bus.options.period_s) if pace else None
         keys = [e.key for e in bus.expected]
-        self._rx = {k: codec(k, "rx") for k in keys}
-        self._tx = {k: codec(k, "tx") for k in keys}
+        pick = {k: codec if k in DEVICE_KEYS else bus_codec for k in keys}
+        self._rx = {k: pick[k](k, "rx") for k in keys if self._has(bus, k, "output_bytes")}
+        self._tx = {k: pick[k](k, "tx") for k in keys if self._has(bus, k, "input_bytes")}
         self._heartbeat = 0
         # AL states are read every state_check_s even when the WKC is fine: a slave can drop
         # to SAFEOP+ERROR while its ESC still counts the LRW (as the emulator's does).
         self._check_every = max(1, round(state_check_s / bus.options.period_s))
+
+    @staticmethod
+    def _has(bus: Bus, key: str, size: str) -> bool:
+        return any(getattr(e, size) > 0 for e in bus.expected if e.key == key)
 
     @property
     def overruns(self) -> int:
@@ -64,6 +72,8 @@ class EtherCatIO:
 
     def exchange(self, outputs: Mapping[str, Mapping | None], now_s: float) -> dict[str, dict | None]:
         late = self._ticker.wait() if self._ticker else 0.0
+        if self.box is not None:
+            outputs = {**self.box.lamp_outputs(), **outputs}
         result = self.bus.exchange(self._encode(outputs))
         self.stats.record(result.wkc, result.expected_wkc, result.rtt_s, late)
         periodic = self.stats.cycles % self._check_every == 0
@@ -73,22 +83,46 @@ class EtherCatIO:
                 log.warning("%s", event)
                 if self._on_event:
                     self._on_event(event)
-        return {
+        inputs = {
             key: (self._tx[key].decode_fast(data) if data is not None else None)
-            for key, data in result.inputs.items()
+            for key, data in result.inputs.items() if key in self._tx
         }
+        if self.box is not None:
+            self.box.update(inputs)
+        return inputs
+
+    def stop_outputs(self) -> None:
+        """One last cycle with the lamps off and every valve at neutral (count 0)."""
+        outputs: dict[str, Mapping] = {key: {} for key in self._rx}
+        if self.box is not None:
+            outputs.update(self.box.lamp_outputs(on=False))
+        try:
+            self.bus.exchange(self._encode(outputs))
+        except Exception as exc:       # the bus may be gone: INIT and the watchdogs still apply
+            log.warning("final safe cycle failed: %s", exc)
 
 
 @contextlib.contextmanager
 def ethercat_io(iface: str, options: BusConfig | None = None, interface: str = "pysoem",
-                netns: str | None = None, **io_kwargs) -> Iterator[EtherCatIO]:
-    """Open the bus, check + map + OP, yield an EtherCatIO; INIT and close on exit."""
-    bus = open_bus(interface, iface, options, **({"netns": netns} if netns else {}))
+                netns: str | None = None, segment: str | None = None, **io_kwargs) -> Iterator[EtherCatIO]:
+    """Open the bus, check + map + OP, yield an EtherCatIO; a last safe cycle (lamps off,
+    valves neutral), INIT and close on exit. `segment` "crane" / "bench" picks the expected
+    bus (default: the bus implementation's own, the bench)."""
+    from .segment import expected_segment
+
+    kwargs = {"netns": netns} if netns else {}
+    if segment is not None:
+        kwargs["expected"] = expected_segment(segment)
+    bus = open_bus(interface, iface, options, **kwargs)
     bus.open()
+    io = None
     try:
         bus.config()
         bus.request_op()
         with steady_gc():
-            yield EtherCatIO(bus, **io_kwargs)
+            io = EtherCatIO(bus, **io_kwargs)
+            yield io
     finally:
+        if io is not None:
+            io.stop_outputs()
         bus.close()

@@ -18,7 +18,8 @@ from .io import EtherCatIO, ethercat_io
 from .realtime import fifo_priority
 
 MODES = ("manual", "auto", "path")
-DEVICE_SESSION_S = 120.0  # default length of a joystick-device session
+OPERATORS = ("box", "gamepad", "script")
+DEVICE_SESSION_S = 120.0  # default length of a joystick-device or control-box session
 
 
 @dataclass
@@ -55,6 +56,24 @@ def build_scenario(mode: str, heave: bool, config, joystick=None):
         base = scenario.operator
         scenario.operator = lambda t: replace(base(t), heave=True)
     return scenario
+
+
+def box_scenario(mode: str, heave: bool, box) -> "object":
+    """The operator at the crane's control box: selectors, joysticks and buttons as the box
+    reads them; the HMI switches from the mode (path: PATH on, Start Path held while Auto is
+    selected, so switching to Auto starts the path; heave: the Heave switch)."""
+    from cranecat.control.joystick import OperatorInput
+    from cranecat.sim import scenarios as sc
+
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; choose one of {MODES}")
+
+    def operator(t: float):
+        hmi = OperatorInput(path_mode=mode == "path", heave=heave)
+        op = box.operator(hmi)
+        return replace(op, start_path=mode == "path" and op.auto)
+
+    return sc.Scenario(name=f"box-{mode}", duration_s=DEVICE_SESSION_S, operator=operator)
 
 
 def write_files(log, scenario, summary: dict, out_dir: Path) -> list[Path]:
@@ -94,25 +113,41 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
                 controller: str = "cranecat", duration_s: float | None = None,
                 watchdog_ms: float = 50.0, joystick: str | None = None, netns: str | None = None,
                 out_dir: Path | None = None, progress: Callable[[float, float], None] | None = None,
-                on_event: Callable | None = None, rt_priority: int | None = None) -> SessionResult:
+                on_event: Callable | None = None, rt_priority: int | None = None,
+                segment: str = "bench", operator: str | None = None) -> SessionResult:
+    """`segment` "crane": all positions of esi/segment.yaml with the control box (operator
+    "box" by default: its selectors and joysticks drive the crane, its lamps show the mode);
+    "bench": our two slaves, operator "script" (or "gamepad" with `joystick`)."""
     from cranecat.control import ControlConfig, make_controller
     from cranecat.sim.log import summary as sim_summary
     from cranecat.sim.loop import run_loop
 
+    from .control_box import ControlBox
+
+    if operator is None:
+        operator = "box" if segment == "crane" else "gamepad" if joystick else "script"
+    if operator not in OPERATORS:
+        raise ValueError(f"unknown operator {operator!r}; choose one of {OPERATORS}")
+    if operator == "box" and segment != "crane":
+        raise ValueError("--operator box needs the crane segment (the bench has no control box)")
+    if operator == "gamepad" and not joystick:
+        joystick = "/dev/input/js0"
     config = ControlConfig.load(None, controller)
     ctrl = make_controller(controller, config, dt=period_s)
+    box = ControlBox() if segment == "crane" else None
     device = None
-    if joystick:
+    if operator == "gamepad":
         from cranecat.control.joystick import OperatorInput
 
         from .joystick_device import JoystickDevice
 
         device = JoystickDevice(joystick, config.joystick,
                                 OperatorInput(manual=mode == "manual", auto=mode != "manual", heave=heave))
-    scenario = build_scenario(mode, heave, config, device)
+    scenario = box_scenario(mode, heave, box) if operator == "box" else build_scenario(mode, heave, config, device)
     options = BusConfig(period_s=period_s, watchdog_ms=watchdog_ms)
     try:
-        with fifo_priority(rt_priority), ethercat_io(iface, options, netns=netns, on_event=on_event) as io:
+        with fifo_priority(rt_priority), ethercat_io(iface, options, netns=netns, on_event=on_event,
+                                                     segment=segment, box=box) as io:
             io: EtherCatIO
             log = run_loop(io, ctrl, scenario, period_s, duration_s=duration_s, progress=progress)
             bus_summary = io.stats.summary()

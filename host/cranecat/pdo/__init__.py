@@ -12,7 +12,7 @@ from types import ModuleType
 
 from cranecat.pdo.codec import Codec, PdoLengthError, PdoValueError
 
-__all__ = ["codec", "device_info", "servo_limits", "Codec", "PdoLengthError", "PdoValueError",
+__all__ = ["codec", "bus_codec", "device_info", "servo_limits", "Codec", "PdoLengthError", "PdoValueError",
            "codecs_for_layout"]
 
 
@@ -36,6 +36,14 @@ def _pdo(layout, device: str, direction: str):
 def codec(device: str, direction: str) -> Codec:
     """Cached codec of `device` ("input_slave"/"output_slave"), `direction` ("tx"/"rx")."""
     return Codec(device, direction, _pdo(_layout(), device, direction))
+
+
+@lru_cache(maxsize=None)
+def bus_codec(key: str, direction: str) -> Codec:
+    """Codec of any position of the crane's bus (generated_segment: our devices and the
+    Beckhoff control box)."""
+    from cranecat.pdo import generated_segment
+    return Codec(key, direction, _pdo(generated_segment, key, direction))
 
 
 def codecs_for_layout(layout) -> dict[tuple[str, str], Codec]:
