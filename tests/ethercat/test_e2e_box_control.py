@@ -73,7 +73,7 @@ def test_manual_mode_from_the_box_moves_each_servo_as_the_seed_maps_it(crane):
 
 
 def test_auto_selector_starts_the_path_and_an_el3255_error_stops_auto(crane):
-    plan = [(0.0, "box"), (0.8, "box auto_selector 1"), (2.4, "box"), (4.0, "box right_y.overrange 1")]
+    plan = [(0.4, "box"), (0.8, "box auto_selector 1"), (2.4, "box"), (4.0, "box right_y.overrange 1")]
     progress, replies = _scheduled(crane, plan)
     run = run_session(crane.iface, mode="path", duration_s=6.0, netns=crane.segment.namespace,
                       segment="crane", progress=progress)
@@ -84,7 +84,7 @@ def test_auto_selector_starts_the_path_and_an_el3255_error_stops_auto(crane):
     assert auto and 0.8 <= auto[0] < 1.5 and auto[-1] < 4.5
     assert any(p and 1.0 < tt < 4.0 for p, tt in zip(c["path_running"], t))          # the path started
     assert all(m == MODE_CODES["idle"] for tt, m in modes.items() if tt > 4.5)     # lost wire: no Auto
-    assert "lamp_green=1 lamp_red=0" in replies[0.0]                  # no selector: green
+    assert "lamp_green=1 lamp_red=0" in replies[0.4]                  # no selector: green
     assert "lamp_green=0 lamp_red=1" in replies[2.4]
 
 

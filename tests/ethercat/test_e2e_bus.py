@@ -210,7 +210,7 @@ def test_killed_master_process_leaves_the_output_slave_neutral_within_100ms(emul
     import time
 
     cmd = [*emulator.segment.exec_prefix(), sys.executable, "-m", "cranecat", "run", "--iface", emulator.iface,
-           "--mode", "path", "--period-ms", "10", "--watchdog-ms", "50", "--duration", "60"]
+           "--mode", "path", "--period-ms", "10", "--watchdog-ms", "50", "--duration", "60", "--segment", "bench"]
     master = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 30
