@@ -128,3 +128,29 @@ def test_mailbox_counter_rules_and_unknown_protocols():
         pdi.inbox.append(build(TYPE_COE, counter, request).ljust(128, b"\x00"))
         endpoint.service(pdi)
     assert [counter_of(m) for m in pdi.sent] == [1, 2, 3, 4, 5, 6, 7, 1, 2, 3]
+
+
+def _info(opcode, payload):
+    return struct.pack("<HBBH", coe.SERVICE_SDO_INFO << 12, opcode, 0, 0) + payload
+
+
+def test_sdo_information_lists_objects_and_describes_entries():
+    server = coe.SdoServer(_od())
+    (reply,) = server.handle(_info(0x01, struct.pack("<H", 0x01)), ROOM)
+    assert reply[2] == 0x02 and struct.unpack_from("<H4H", reply, 6) == (1, 0x1008, 0x1018, 0x10E0, 0x8000)
+    reply = server.handle(_info(0x03, struct.pack("<H", 0x1018)), ROOM)
+    assert struct.unpack_from("<HHBB", reply, 6) == (0x1018, 0, 2, coe.OBJECT_RECORD) and reply[12:] == b"Identity"
+    reply = server.handle(_info(0x05, struct.pack("<HBB", 0x8000, 0x13, 0)), ROOM)
+    assert struct.unpack_from("<HBBHHH", reply, 6) == (0x8000, 0x13, 0, 0x0003, 16, 0x3F) and reply[16:] == b"Limit 1"
+    reply = server.handle(_info(0x05, struct.pack("<HBB", 0x8000, 0x02, 0)), ROOM)
+    assert reply[2] == 0x07 and struct.unpack_from("<I", reply, 6)[0] == coe.ABORT_NO_SUBINDEX
+
+
+def test_a_long_od_list_comes_in_fragments():
+    od = coe.ObjectDictionary()
+    for n in range(100):
+        od.var(0x2000 + n, f"Object {n}", "UINT", n)
+    frames = coe.SdoServer(od).handle(_info(0x01, struct.pack("<H", 0x01)), ROOM)
+    assert len(frames) == 2 and frames[0][2] == 0x82 and struct.unpack_from("<H", frames[0], 4)[0] == 1
+    words = [w for f in frames for w in struct.unpack_from(f"<{(len(f) - 6) // 2}H", f, 6)]
+    assert words == [0x01] + [0x2000 + n for n in range(100)]

@@ -51,6 +51,10 @@ def main(iface: str, control: str) -> dict:
         el.sdo_write(0x8000, 0x13, struct.pack("<h", 16000))
         el.sdo_write(0x8000, 0x07, b"\x01")
         out["limit_readback"] = struct.unpack("<h", el.sdo_read(0x8000, 0x13))[0]
+        od = {o.index: o for o in el.od}                  # SDO information service
+        out["od_indices"] = sorted(od)
+        out["od_value_entry"] = [od[0x6000].entries[0x11].name.decode(), od[0x6000].entries[0x11].data_type,
+                                 od[0x6000].entries[0x11].bit_length]
         out["safeop"] = master.state_check(pysoem.SAFEOP_STATE, 50_000)
         cycle(master)
         master.state = pysoem.OP_STATE

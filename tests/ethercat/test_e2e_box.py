@@ -59,6 +59,13 @@ def test_sdo_read_of_the_identity_and_abort_codes(box_run):
     assert box_run["limit_readback"] == 16000
 
 
+def test_the_object_dictionary_lists_over_sdo_information(box_run):
+    indices = box_run["od_indices"]
+    for index in (0x1000, 0x1008, 0x1009, 0x100A, 0x1018, 0x1C00, 0x1C12, 0x1C13, 0x1A00, 0x1A08, 0x6000, 0x6040, 0x8000):
+        assert index in indices
+    assert box_run["od_value_entry"] == ["ch1_value", 0x0003, 16]          # 0x6000:11 INT
+
+
 def test_the_segment_reaches_op_and_the_box_data_arrives(box_run):
     assert box_run["op"] == 8 and box_run["states"] == [8, 8, 8, 8]
     # LRW: EK1818 3, EL3255 1 (inputs only), output slave 3, input slave 3

@@ -1,7 +1,8 @@
 """CANopen over EtherCAT, server side (ETG.1000.6 §5.6.2): an object dictionary and the SDO
 services a master uses on it — upload and download, expedited (<= 4 bytes), normal (one
 mailbox) and segmented (larger than one mailbox), complete access uploads of byte-sized
-entries, and the abort codes of ETG.1000.6 Table 41.
+entries, the abort codes of ETG.1000.6 Table 41, and SDO information (OD list, object and
+entry descriptions; what SOEM's ecx_readODlist / readODdescription / readOE ask).
 
 Mailbox data layout: CoE header (UINT16: number bits 0-8, service bits 12-15), then the SDO
 header (command byte, index UINT16, subindex byte) and 4 data bytes. Aborts travel as
@@ -162,13 +163,13 @@ class SdoServer:
         self._download: _Transfer | None = None
 
     # ------------------------------------------------------------------ dispatch -----
-    def handle(self, data: bytes, reply_room: int) -> bytes | None:
+    def handle(self, data: bytes, reply_room: int) -> bytes | list[bytes] | None:
         if len(data) < 2:
             return None
         service = COE_HEADER.unpack_from(data)[0] >> 12
         if service == SERVICE_SDO_INFO:
             self.counters.info_requests += 1
-            return None                               # SDO information: not offered here
+            return self._info(data, reply_room)
         if service != SERVICE_SDO_REQUEST or len(data) < 2 + SDO.size:
             return None
         command, index, sub = SDO.unpack_from(data, 2)
@@ -261,6 +262,67 @@ class SdoServer:
             self._upload = None
             self.counters.uploads += 1
         return reply
+
+    # ------------------------------------------------------------------ SDO information
+    # Header after the CoE word: opcode (bit 7 = more fragments follow), reserved, fragments
+    # left (UINT16). 1/2 OD list, 3/4 object description, 5/6 entry description, 7 error.
+
+    def _info(self, data: bytes, room: int) -> bytes | list[bytes] | None:
+        if len(data) < 6:
+            return None
+        opcode = data[2] & 0x7F
+        body = data[6:]
+        try:
+            if opcode == 0x01 and len(body) >= 2:
+                return self._od_list(struct.unpack_from("<H", body)[0], room)
+            if opcode == 0x03 and len(body) >= 2:
+                return self._object_description(struct.unpack_from("<H", body)[0])
+            if opcode == 0x05 and len(body) >= 4:
+                index, sub, _value_info = struct.unpack_from("<HBB", body)
+                return self._entry_description(index, sub)
+        except SdoAbort as abort:
+            return self._info_frame(0x07, struct.pack("<I", abort.code))
+        return self._info_frame(0x07, struct.pack("<I", ABORT_COMMAND))
+
+    @staticmethod
+    def _info_frame(opcode: int, payload: bytes, fragments_left: int = 0) -> bytes:
+        return (COE_HEADER.pack(SERVICE_SDO_INFO << 12)
+                + struct.pack("<BBH", opcode | (0x80 if fragments_left else 0), 0, fragments_left) + payload)
+
+    def _od_list(self, list_type: int, room: int) -> list[bytes]:
+        indices = sorted(self.od.objects)
+        if list_type == 0x00:                          # numbers of objects per list type
+            return [self._info_frame(0x02, struct.pack("<H5H", 0, len(indices), 0, len(self._mappable()), 0, 0))]
+        if list_type == 0x03:
+            indices = self._mappable()
+        elif list_type != 0x01:
+            indices = []
+        words = [list_type] + indices                  # the list type leads the first fragment
+        per_frame = (room - 6) // 2
+        chunks = [words[n:n + per_frame] for n in range(0, len(words), per_frame)] or [[list_type]]
+        return [self._info_frame(0x02, struct.pack(f"<{len(c)}H", *c), len(chunks) - 1 - n)
+                for n, c in enumerate(chunks)]
+
+    def _mappable(self) -> list[int]:
+        return [i for i in sorted(self.od.objects) if 0x6000 <= i < 0x8000]
+
+    def _object_description(self, index: int) -> bytes:
+        obj = self.od.objects.get(index)
+        if obj is None:
+            raise SdoAbort(ABORT_NO_OBJECT)
+        max_sub = obj.entries[0].as_int() if obj.code != OBJECT_VAR else 0
+        first = obj.entries.get(1) if obj.code != OBJECT_VAR else obj.entries[0]
+        data_type = first.data_type if first is not None and obj.code != OBJECT_RECORD else 0
+        return self._info_frame(0x04, struct.pack("<HHBB", index, data_type, max_sub, obj.code)
+                                + obj.name.encode("ascii", "replace"))
+
+    def _entry_description(self, index: int, sub: int) -> bytes:
+        entry = self._lookup(index, sub)
+        access = {"ro": 0x07, "rw": 0x3F, "rw_preop": 0x0F}[entry.access]
+        if 0x6000 <= index < 0x8000:
+            access |= 0x80                             # TxPDO mappable
+        return self._info_frame(0x06, struct.pack("<HBBHHH", index, sub, 0, entry.data_type, entry.bit_len, access)
+                                + entry.name.encode("ascii", "replace"))
 
     # ------------------------------------------------------------------ download -----
     def _writable(self, index: int, sub: int) -> OdEntry:

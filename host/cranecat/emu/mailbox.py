@@ -45,8 +45,9 @@ class MailboxPdi(Protocol):
 
 
 class ProtocolHandler(Protocol):
-    def handle(self, data: bytes, reply_room: int) -> bytes | None:
-        """Mailbox data (after the 6-byte header) -> response data; None: no response."""
+    def handle(self, data: bytes, reply_room: int) -> bytes | list[bytes] | None:
+        """Mailbox data (after the 6-byte header) -> response data (a list: several
+        mailboxes, e.g. fragments); None: no response."""
 
 
 @dataclass
@@ -100,8 +101,8 @@ class MailboxEndpoint:
             self._error(MBXERR_UNSUPPORTED_PROTOCOL)
             return
         reply = handler.handle(raw[HEADER_BYTES:HEADER_BYTES + length], in_size - HEADER_BYTES)
-        if reply is not None:
-            self._queue(type_byte & 0x0F, reply)
+        for data in [reply] if isinstance(reply, bytes) else reply or ():
+            self._queue(type_byte & 0x0F, data)
 
     def _error(self, detail: int) -> None:
         self.counters.errors += 1
