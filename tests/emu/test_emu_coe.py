@@ -154,3 +154,24 @@ def test_a_long_od_list_comes_in_fragments():
     assert len(frames) == 2 and frames[0][2] == 0x82 and struct.unpack_from("<H", frames[0], 4)[0] == 1
     words = [w for f in frames for w in struct.unpack_from(f"<{(len(f) - 6) // 2}H", f, 6)]
     assert words == [0x01] + [0x2000 + n for n in range(100)]
+
+
+def test_the_box_follows_its_script_and_a_linux_joystick(tmp_path):
+    import os
+    from cranecat.emu.beckhoff import NEUTRAL_COUNTS, BoxWorld
+    from cranecat.ethercat.joystick_device import JS_AXIS, JS_BUTTON, JS_EVENT
+
+    script = tmp_path / "box.txt"
+    script.write_text("# operator\n0.5 manual_selector 1\n1.0 right_y.error 1\n")
+    fifo = tmp_path / "js0"
+    os.mkfifo(fifo)
+    world = BoxWorld()
+    world.load_script(script)
+    world.open_joystick(str(fifo))
+    with open(fifo, "wb", buffering=0) as js:
+        js.write(JS_EVENT.pack(0, 32767, JS_AXIS, 0) + JS_EVENT.pack(0, 1, JS_BUTTON, 0))
+        world.advance(0.6)
+    assert world.digital[3] and world.digital[6]                    # ch4 Manual selector, ch7 left button
+    assert world.counts[0] == 20469 and world.counts[1] == NEUTRAL_COUNTS["left_y"]
+    world.advance(1.0)
+    assert world.faults[3] == {"error"} and "ch4:error" in world.summary()

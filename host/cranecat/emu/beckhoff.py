@@ -42,6 +42,7 @@ class BoxWorld:
     digital: list[bool] = field(default_factory=lambda: [False] * 8)     # EK1818 ch1..ch8
     lamps: dict[str, bool] = field(default_factory=dict)
     script: list[tuple[float, str, str]] = field(default_factory=list)
+    joystick: object = None         # cranecat.ethercat.joystick_device.JoystickDevice: sticks + buttons
     _script_pos: int = 0
 
     def __post_init__(self) -> None:
@@ -92,11 +93,25 @@ class BoxWorld:
         self.script = sorted(steps, key=lambda s: s[0])
         self._script_pos = 0
 
+    def open_joystick(self, path: str) -> None:
+        """A Linux joystick moves the sticks (axes 0..3) and presses the four buttons (0..3:
+        left, left-front, right, right-front); the selectors stay with script and socket."""
+        from cranecat.control import ControlConfig
+        from cranecat.control.joystick import OperatorInput
+        from cranecat.ethercat.joystick_device import JoystickDevice
+        self.joystick = JoystickDevice(path, ControlConfig.load(None, "cranecat").joystick, OperatorInput())
+
     def advance(self, now_s: float) -> None:
         while self._script_pos < len(self.script) and self.script[self._script_pos][0] <= now_s:
             _t, signal, value = self.script[self._script_pos]
             self.set(signal, value)
             self._script_pos += 1
+        if self.joystick is not None:
+            op = self.joystick.poll()
+            for axis, counts in zip(NEUTRAL_COUNTS, op.joystick_raw):
+                self.counts[self._channel(axis)] = counts
+            for button in ("button_left", "button_left_front", "button_right", "button_right_front"):
+                self.digital[int(self._signal(button)["field"][2:]) - 1] = getattr(op, button)
 
     def summary(self) -> str:
         faults = ",".join(f"ch{n + 1}:{'+'.join(sorted(f))}" for n, f in enumerate(self.faults) if f) or "-"

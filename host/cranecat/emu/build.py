@@ -106,7 +106,8 @@ def _applications(devices: list[EmulatedDevice], app: str, setup: PlantSetup, bo
 def build_segment(*, app: str = "loopback", strict: bool = False, devices: list[EmulatedDevice] | None = None,
                   sii_paths: dict[str, Path] | None = None, eeprom_dir: Path | None = None,
                   plant_setup: PlantSetup = PlantSetup(), clock: Callable[[], float] = time.monotonic,
-                  eeprom_timing: EepromTiming = EepromTiming(), box_script: Path | None = None) -> EmulatedSegment:
+                  eeprom_timing: EepromTiming = EepromTiming(), box_script: Path | None = None,
+                  box_joystick: str | None = None) -> EmulatedSegment:
     """`devices` in bus order (default: the bench); `sii_paths` overrides bench images."""
     devices = devices if devices is not None else bench_devices(sii_paths)
     images, slaves = {}, []
@@ -124,6 +125,8 @@ def build_segment(*, app: str = "loopback", strict: bool = False, devices: list[
         box = BoxWorld()
         if box_script is not None:
             box.load_script(box_script)
+        if box_joystick is not None:
+            box.open_joystick(box_joystick)
     applications = _applications(devices, app, plant_setup, box, segment)
     return EmulatedSegment(segment, applications, images, app, plant_setup, list(devices), box, box_script)
 

@@ -18,6 +18,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--box-script", type=Path, metavar="FILE",
                         help="drive the emulated control box: lines `T_S SIGNAL VALUE` in firmware seconds "
                              "(left_x 20000, left_x.error 1, auto_selector 1, ...)")
+    parser.add_argument("--box-joystick", metavar="DEVICE",
+                        help="Linux joystick (/dev/input/jsN) moving the box's sticks (axes 0-3) and buttons (0-3)")
     parser.add_argument("--app", choices=("plant", "loopback"), default="plant",
                         help="application side of the slaves (default: plant firmware models + crane plant)")
     parser.add_argument("--al-mode", choices=("emulation", "strict"), default="emulation",
@@ -57,12 +59,13 @@ def run(args: argparse.Namespace) -> int:
     setup = PlantSetup(seed=args.seed, params_path=args.plant_params, scenario=args.scenario,
                        controller=args.controller)
     sii_paths = {"output_slave": args.sii_output, "input_slave": args.sii_input}
-    if args.box_script is not None and args.segment != "crane":
-        raise EmuStartError("--box-script needs the crane segment (the bench has no control box)")
+    if (args.box_script is not None or args.box_joystick) and args.segment != "crane":
+        raise EmuStartError("--box-script / --box-joystick need the crane segment (the bench has no control box)")
     try:
         devices = crane_devices(sii_paths) if args.segment == "crane" else bench_devices(sii_paths)
         emulated = build_segment(app=app, strict=args.al_mode == "strict", devices=devices,
-                                 eeprom_dir=args.eeprom_dir, plant_setup=setup, box_script=args.box_script)
+                                 eeprom_dir=args.eeprom_dir, plant_setup=setup, box_script=args.box_script,
+                                 box_joystick=args.box_joystick)
     except (FileNotFoundError, ValueError, OSError) as exc:
         raise EmuStartError(str(exc)) from exc
     options = ServerOptions(iface=args.iface, control_path=args.control, ready_file=args.ready_file,
