@@ -38,3 +38,18 @@ def test_bad_control_socket_path_is_named_before_any_interface_is_opened(tmp_pat
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
     assert "cannot create control socket" in done.stderr
+
+
+def test_a_bad_box_script_line_is_named_with_file_and_line(tmp_path):
+    script = tmp_path / "box.txt"
+    script.write_text("0.5 manual_selector 1\n1.0 left_x\n")
+    done = subprocess.run([sys.executable, "-m", "cranecat.emu", "--iface", "nosuchif0", "--app", "loopback",
+                           "--box-script", str(script)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert f"{script}:2: expected `T_S SIGNAL VALUE`" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_the_bench_has_no_box_to_script(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "cranecat.emu", "--iface", "nosuchif0", "--segment", "bench",
+                           "--box-script", str(tmp_path / "box.txt")], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "need the crane segment" in done.stderr

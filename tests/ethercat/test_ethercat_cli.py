@@ -49,3 +49,9 @@ def test_demo_without_namespace_rights_says_so_and_runs_the_simulation(monkeypat
     assert f"results in {tmp_path.resolve()}" in out
     assert (tmp_path / "heave_cranecat.csv").exists() and (tmp_path / "heave_cranecat_summary.json").exists()
     assert any(p.suffix == ".png" for p in tmp_path.iterdir())
+
+
+def test_run_refuses_the_box_operator_on_the_bench(capsys):
+    code = cranecat(["run", "--iface", "nonexistent0", "--segment", "bench", "--operator", "box"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--operator box needs --segment crane" in err and "Traceback" not in err

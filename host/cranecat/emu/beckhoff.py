@@ -62,10 +62,13 @@ class BoxWorld:
         return int(field_name[2:field_name.index("_")]) - 1
 
     def set(self, signal: str, value: str) -> None:
-        """`left_x 20000`, `left_x.error 1`, `auto_selector 1`, `ch5 12000`."""
+        """`left_x 20000`, `left_x.error 1`, `auto_selector 1`, `ai5 12000` (EL3255 channel 5)."""
         name, _, fault = signal.partition(".")
-        if name.startswith("ch") and name[2:].isdigit() and not fault:
-            self.counts[int(name[2:]) - 1] = int(value)
+        if name.startswith("ai") and name[2:].isdigit() and not fault:
+            channel = int(name[2:])
+            if not 1 <= channel <= EL3255_CHANNELS:
+                raise ValueError(f"{name}: the EL3255 has channels ai1..ai{EL3255_CHANNELS}")
+            self.counts[channel - 1] = int(value)
             return
         sig = self._signal(name)
         if sig["direction"] != "tx":
