@@ -78,3 +78,15 @@ def test_the_segment_reaches_op_and_the_box_data_arrives(box_run):
     assert status & 0x0040 and status & 0x4000                             # error, TxPDO state invalid
     assert "lamp_red=1" in box_run["box_status"] and "lamp_green=0" in box_run["box_status"]
     assert "box lamps lamp_green=0 lamp_red=1" in box_run["emu_stderr"]
+
+
+def test_scan_compares_the_found_bus_with_segment_yaml(make_emulator):
+    for segment_kind, code, text in (("crane", 0, "segment matches esi/segment.yaml"),
+                                      ("bench", 1, "use --segment bench to run without it")):
+        emu = make_emulator("--segment", segment_kind)
+        done = subprocess.run([*emu.segment.exec_prefix(), sys.executable, "-m", "cranecat", "scan", "--iface",
+                               emu.iface, "--no-sii"], capture_output=True, text=True, timeout=120)
+        assert done.returncode == code, done.stdout + done.stderr
+        assert text in done.stdout
+        if code:
+            assert "slave 1 (EK1818): box_coupler not on the bus" in done.stdout
