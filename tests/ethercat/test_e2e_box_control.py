@@ -117,3 +117,20 @@ def test_a_bus_without_the_box_is_refused_with_one_line_per_position(emulator):
                         "product 0x0CC00002 revision 0x00010000), found it at slave 1")
     assert "slave 4 (CRANECAT_INPUT): expected input_slave here" in lines[4] and len(lines) == 5
     assert "use --segment bench" in text
+
+
+def test_an_el3255_pulled_off_the_ebus_is_a_lost_wire_while_the_crane_slaves_keep_working(crane):
+    plan = [(0.0, "box manual_selector 1"), (0.01, "box left_x 20469"), (2.0, "pull 1"),
+            (2.8, "status"), (3.2, "plug 1")]
+    progress, replies = _scheduled(crane, plan)
+    run = run_session(crane.iface, mode="manual", duration_s=7.0, netns=crane.segment.namespace,
+                      segment="crane", progress=progress)
+    assert replies[2.0] == "ok pulled 1" and replies[3.2] == "ok plugged 1"
+    assert "key=box_analog" in replies[2.8] and "pos=1 key=box_analog state=0x08(OP) alcode=0x0000 station=0x1002 linked=0" in replies[2.8]
+    c, t = run.log.columns, run.log.columns["t"]
+    out = [(v, a) for v, a, tt in zip(c["cmd1"], c["applied1"], t) if 2.4 <= tt < 3.2]
+    assert {v for v, _ in out} == {351}                     # EL3255 silent: no deflection
+    assert {a for _, a in out} - {0} == {351}               # ... and the output slave applied it
+    assert sum(1 for _, a in out if a == 351) > len(out) // 2
+    assert c["cmd1"][-1] == 408 and c["applied1"][-1] == 408
+    assert any("box_analog" in e or "EL3255" in e for e in run.events)

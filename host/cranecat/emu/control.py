@@ -1,7 +1,7 @@
 """Run-time control of a running emulator over a UNIX stream socket: one command line in,
 one reply line out ("ok ..." / "error ...").
 
-    unplug N | plug N [reset] | drop-replies N | status | restart-apps | box [SIGNAL VALUE]
+    unplug N | pull N | plug N [reset] | drop-replies N | status | restart-apps | box [SIGNAL VALUE]
 """
 from __future__ import annotations
 
@@ -28,6 +28,9 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
         if verb == "unplug" and len(args) == 1:
             segment.unplug(int(args[0]))
             return f"ok unplugged {int(args[0])}"
+        if verb == "pull" and len(args) == 1:
+            segment.pull(int(args[0]))
+            return f"ok pulled {int(args[0])}"
         if verb == "plug" and len(args) in (1, 2) and (len(args) == 1 or args[1] == "reset"):
             segment.plug(int(args[0]), reset=len(args) == 2)
             return f"ok plugged {int(args[0])}{' reset' if len(args) == 2 else ''}"
@@ -59,14 +62,14 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
             return "ok " + " | ".join([counters] + [describe(emulated, n) for n in range(len(segment.slaves))])
     except ValueError as exc:
         return f"error {exc}"
-    return (f"error unknown command {line.strip()!r} (unplug N, plug N [reset], drop-replies N, status, "
+    return (f"error unknown command {line.strip()!r} (unplug N, pull N, plug N [reset], drop-replies N, status, "
             "restart-apps, box [SIGNAL VALUE], sdo KEY)")
 
 
 def describe(emulated: "EmulatedSegment", position: int) -> str:
     segment = emulated.segment
     esc = segment.slaves[position]
-    linked = segment.break_before is None or position < segment.break_before
+    linked = (segment.break_before is None or position < segment.break_before) and position not in segment.pulled
     state = esc.al.al
     text = (f"pos={position} key={esc.key} state=0x{state.status_byte:02x}"
             f"({al_mod.STATE_NAMES.get(state.state, '?')}) alcode=0x{state.code:04x}"

@@ -57,6 +57,7 @@ class Segment:
         self.slaves = slaves
         self.clock = clock
         self.break_before: int | None = None      # cable break in front of this position
+        self.pulled: set[int] = set()             # E-bus terminals pulled: the coupler closes their port
         self.drop_replies = 0                     # fault injection: lose the next N returning frames
         self.stats = SegmentStats()
         self._history: OrderedDict[int, _Remembered] = OrderedDict()
@@ -70,8 +71,15 @@ class Segment:
         cabled = self.slaves if self.break_before is None else self.slaves[:self.break_before]
         for n, esc in enumerate(cabled):
             if not esc.forwards_downstream:
-                return cabled[:n + 1]
-        return cabled
+                cabled = cabled[:n + 1]
+                break
+        return [esc for n, esc in enumerate(cabled) if n not in self.pulled]
+
+    def pull(self, position: int) -> None:
+        """Take one terminal off its coupler's E-bus: the frame skips it, the slaves behind
+        it keep answering (unlike `unplug`, a cable break that cuts everything behind)."""
+        self._check_position(position)
+        self.pulled.add(position)
 
     def unplug(self, position: int) -> None:
         self._check_position(position)
@@ -79,8 +87,13 @@ class Segment:
         self._update_links()
 
     def plug(self, position: int, reset: bool = False) -> None:
-        """Reconnect the cable in front of `position` (and everything behind it)."""
+        """Reconnect the cable in front of `position` (and everything behind it), or put a
+        pulled terminal back."""
         self._check_position(position)
+        if position in self.pulled:                # a terminal back on the E-bus
+            self.pulled.discard(position)
+            if reset:
+                self.slaves[position].power_on()
         if self.break_before is not None and self.break_before >= position:
             if reset:
                 for esc in self.slaves[self.break_before:]:
