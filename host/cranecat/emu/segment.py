@@ -73,6 +73,8 @@ class Segment:
             if not esc.forwards_downstream:
                 cabled = cabled[:n + 1]
                 break
+        if not self.pulled:
+            return cabled
         return [esc for n, esc in enumerate(cabled) if n not in self.pulled]
 
     def pull(self, position: int) -> None:
