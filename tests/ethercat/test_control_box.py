@@ -6,8 +6,10 @@ from cranecat.control import ControlConfig
 from cranecat.ethercat.control_box import ControlBox
 
 
-def _records(auto=False, manual=False, lx=16265, ch1_error=False):
+def _records(auto=False, manual=False, lx=16265, ch1_error=False, fault=None):
     analog = {f"ch{n}_{f}": False for n in range(1, 6) for f in ("underrange", "overrange", "error")}
+    if fault:
+        analog[fault] = True
     analog.update({"ch1_value": lx, "ch2_value": 16369, "ch3_value": 16370, "ch4_value": 16365, "ch1_error": ch1_error})
     coupler = {f"ch{n}": False for n in range(1, 9)}
     coupler.update({"ch3": auto, "ch4": manual})
@@ -45,3 +47,12 @@ def test_an_el3255_error_or_a_silent_terminal_is_a_lost_wire():
     box.update(records)
     op = box.operator(OperatorInput())
     assert not op.manual and not op.auto
+
+
+def test_underrange_and_overrange_are_lost_wires_too():
+    box = ControlBox()
+    for fault, axis in (("ch2_underrange", 1), ("ch4_overrange", 3)):
+        box.update(_records(auto=True, fault=fault))
+        op = box.operator(OperatorInput())
+        assert op.joystick_raw[axis] == 0 and not op.auto
+        assert [r for n, r in enumerate(op.joystick_raw) if n != axis] != [0, 0, 0]

@@ -73,7 +73,7 @@ def test_manual_mode_from_the_box_moves_each_servo_as_the_seed_maps_it(crane):
 
 
 def test_auto_selector_starts_the_path_and_an_el3255_error_stops_auto(crane):
-    plan = [(0.4, "box"), (0.8, "box auto_selector 1"), (2.4, "box"), (4.0, "box right_y.overrange 1")]
+    plan = [(0.4, "box"), (0.8, "box auto_selector 1"), (2.4, "box"), (4.0, "box right_y.error 1")]
     progress, replies = _scheduled(crane, plan)
     run = run_session(crane.iface, mode="path", duration_s=6.0, netns=crane.segment.namespace,
                       segment="crane", progress=progress)
