@@ -53,3 +53,11 @@ def test_the_bench_has_no_box_to_script(tmp_path):
     done = subprocess.run([sys.executable, "-m", "cranecat.emu", "--iface", "nosuchif0", "--segment", "bench",
                            "--box-script", str(tmp_path / "box.txt")], capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and "need the crane segment" in done.stderr
+
+
+def test_an_unknown_box_signal_in_the_script_is_refused_at_start(tmp_path):
+    script = tmp_path / "box.txt"
+    script.write_text("0.5 manual_selector 1\n\n2 left_z 100\n")
+    done = subprocess.run([sys.executable, "-m", "cranecat.emu", "--iface", "nosuchif0", "--app", "loopback",
+                           "--box-script", str(script)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and f"{script}:3: unknown box signal 'left_z'" in done.stderr

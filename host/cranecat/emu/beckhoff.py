@@ -86,13 +86,18 @@ class BoxWorld:
     def load_script(self, path: Path) -> None:
         """Lines `T_S SIGNAL VALUE` (seconds of firmware time); `#` starts a comment."""
         steps = []
+        scratch = BoxWorld()                    # every step is tried once now, not mid-run
         for n, line in enumerate(path.read_text().splitlines(), 1):
             words = line.split("#", 1)[0].split()
             if not words:
                 continue
-            if len(words) != 3:
-                raise ValueError(f"{path}:{n}: expected `T_S SIGNAL VALUE`, got {line.strip()!r}")
-            steps.append((float(words[0]), words[1], words[2]))
+            try:
+                if len(words) != 3:
+                    raise ValueError(f"expected `T_S SIGNAL VALUE`, got {line.strip()!r}")
+                scratch.set(words[1], words[2])
+                steps.append((float(words[0]), words[1], words[2]))
+            except ValueError as exc:
+                raise ValueError(f"{path}:{n}: {exc}") from None
         self.script = sorted(steps, key=lambda s: s[0])
         self._script_pos = 0
 
