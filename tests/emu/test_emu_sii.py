@@ -148,3 +148,11 @@ def test_an_image_with_damaged_categories_still_comes_up(clock, tmp_path):
     esc = bus.segment.slaves[1]
     assert (esc.output_size, esc.input_size) == (2, 54)
     assert esc.dl_status() & 0x0001                                     # config area CRC still fine
+
+
+def test_the_chip_size_follows_the_size_word():
+    from cranecat.emu.sii import EepromImage
+    image = default_image_path("output_slave").read_bytes()
+    assert EepromImage(image).capacity == 4096
+    el3255 = EepromImage(default_image_path("box_analog").read_bytes())     # size word 15: 2 KiB
+    assert el3255.capacity == 2048 and el3255.read(0x0400, 4) == el3255.read(0, 4)

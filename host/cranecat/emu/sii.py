@@ -44,12 +44,13 @@ def process_data_sm(sii: SiiImage, sm_type: int) -> ProcessDataSm | None:
 class EepromImage:
     """The EEPROM contents as a word-addressable store, optionally persisted to a file.
 
-    The chip is a 4 KiB I2C EEPROM (24C32 class) or the next power of two that holds the
-    image: it acknowledges every address, ignores the address bits above its size (so an
-    address past the end wraps to the start, also in the middle of an 8-byte read) and reads
-    0xFF where the image file ends before the chip does."""
+    The chip has the size the image's size word (0x3E: KiBit - 1) declares — 4 KiB (24C32
+    class) for our slaves, 2 KiB for the Beckhoff images — or 4 KiB when the word is not
+    sane, at least the next power of two that holds the file. It acknowledges every address,
+    ignores the address bits above its size (an address past the end wraps to the start,
+    also in the middle of an 8-byte read) and reads 0xFF where the file ends before the chip."""
 
-    CHIP_MIN_BYTES = 4096
+    CHIP_DEFAULT_BYTES = 4096
 
     def __init__(self, image: bytes, persist_path: Path | None = None):
         if len(image) % 2:
@@ -57,8 +58,10 @@ class EepromImage:
         self.data = bytearray(image)
         self.persist_path = persist_path
         self.dirty = False
-        self.capacity = self.CHIP_MIN_BYTES
-        while self.capacity < len(self.data):
+        size_word = int.from_bytes(self.data[0x7C:0x7E], "little") if len(self.data) >= 0x7E else 0xFFFF
+        declared = (size_word + 1) * 128 if size_word < 0x100 else self.CHIP_DEFAULT_BYTES
+        self.capacity = 128
+        while self.capacity < max(declared, len(self.data)):
             self.capacity *= 2
 
     @classmethod
