@@ -3,7 +3,7 @@
 `crane_devices()` is the crane's bus of esi/segment.yaml (Beckhoff control box, then our two
 slaves); `bench_devices()` the two-slave bench. Each `EmulatedDevice` says where its SII image
 comes from and how its AL state machine behaves; `build_segment` turns the list into ESCs and
-gives each position its application: our slaves the firmware models of cranecat.emu.apps,
+gives each position its application: our slaves the slaves' firmware (cranecat.emu.apps / firmware_apps),
 the Beckhoff positions the device models of cranecat.emu.beckhoff.
 """
 from __future__ import annotations
@@ -81,7 +81,7 @@ class EmulatedSegment:
     box_script: Path | None = None
 
     def restart_applications(self) -> None:
-        """Fresh firmware models and plant (initial pose, firmware time 0); the box keeps
+        """Freshly booted firmware and plant (initial pose, firmware time 0); the box keeps
         what the operator set, its script starts over."""
         self.applications = _applications(self.devices, self.app_kind, self.plant_setup, self.box, self.segment)
         if self.box is not None and self.box_script is not None:

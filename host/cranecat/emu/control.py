@@ -1,7 +1,9 @@
 """Run-time control of a running emulator over a UNIX stream socket: one command line in,
 one reply line out ("ok ..." / "error ...").
 
-    unplug N | pull N | plug N [reset] | drop-replies N | status | restart-apps | box [SIGNAL VALUE]
+    unplug N | pull N | plug N [reset] | drop-replies N | status | restart-apps
+    device-fault KEY DEVICE absent|nack on|off     (firmware apps: an I2C device of slave KEY)
+    box [SIGNAL VALUE] | sdo KEY                   (the crane's control box)
 """
 from __future__ import annotations
 
@@ -53,6 +55,13 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
             if getattr(app, "sdo", None) is None:
                 return f"error {args[0]!r} has no CoE mailbox"
             return f"ok {args[0]} {app.sdo.counters.summary()} mbx_received={app.mailbox.counters.received}"
+        if verb == "device-fault" and len(args) == 4 and args[3] in ("on", "off"):
+            app = emulated.applications.get(args[0])
+            inject = getattr(app, "device_fault", None)
+            if inject is None:
+                return f"error slave {args[0]!r} runs no firmware with devices"
+            inject(args[1], args[2], args[3] == "on")
+            return f"ok device-fault {' '.join(args)}"
         if verb == "status" and not args:
             segment.refresh(segment.clock())
             stats = segment.stats
@@ -62,8 +71,8 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
             return "ok " + " | ".join([counters] + [describe(emulated, n) for n in range(len(segment.slaves))])
     except ValueError as exc:
         return f"error {exc}"
-    return (f"error unknown command {line.strip()!r} (unplug N, pull N, plug N [reset], drop-replies N, status, "
-            "restart-apps, box [SIGNAL VALUE], sdo KEY)")
+    return (f"error unknown command {line.strip()!r} (unplug N, pull N, plug N [reset], drop-replies N, status,"
+            " restart-apps, device-fault KEY DEVICE absent|nack on|off, box [SIGNAL VALUE], sdo KEY)")
 
 
 def describe(emulated: "EmulatedSegment", position: int) -> str:
