@@ -8,7 +8,3 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_YAML = REPO_ROOT / "esi" / "slaves.yaml"
 DEFAULT_SEGMENT_YAML = REPO_ROOT / "esi" / "segment.yaml"
 
-# Compiled control hot path, when built from the current sources (see cranecat/speedups).
-from cranecat import speedups as _speedups  # noqa: E402
-
-_speedups.install()

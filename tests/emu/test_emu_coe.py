@@ -159,7 +159,7 @@ def test_a_long_od_list_comes_in_fragments():
 def test_the_box_follows_its_script_and_a_linux_joystick(tmp_path):
     import os
     from cranecat.emu.beckhoff import NEUTRAL_COUNTS, BoxWorld
-    from cranecat.ethercat.joystick_device import JS_AXIS, JS_BUTTON, JS_EVENT
+    from cranecat.hid.joystick_device import JS_AXIS, JS_BUTTON, JS_EVENT
 
     script = tmp_path / "box.txt"
     script.write_text("# operator\n0.5 manual_selector 1\n1.0 right_y.error 1\n")

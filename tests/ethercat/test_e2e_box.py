@@ -15,8 +15,8 @@ VENDOR_BECKHOFF, VENDOR_ABT = 2, 0x0000079A
 
 @pytest.fixture(scope="module")
 def box_run(tmp_path_factory):
-    from cranecat.ethercat.emulated import running_emulator
-    from cranecat.ethercat.netns import namespace_support, veth_segment
+    from cranecat.sandbox.emulator import running_emulator
+    from cranecat.netns import namespace_support, veth_segment
     reason = namespace_support()
     if reason:
         pytest.skip(f"needs a network namespace: {reason}")
@@ -82,7 +82,7 @@ def test_the_segment_reaches_op_and_the_box_data_arrives(box_run):
 
 def test_scan_compares_the_found_bus_with_segment_yaml(make_emulator):
     for segment_kind, code, text in (("crane", 0, "segment matches esi/segment.yaml"),
-                                      ("bench", 1, "use --segment bench to run without it")):
+                                      ("bench", 3, "use --segment bench to run without it")):
         emu = make_emulator("--segment", segment_kind)
         done = subprocess.run([*emu.segment.exec_prefix(), sys.executable, "-m", "cranecat", "scan", "--iface",
                                emu.iface, "--no-sii"], capture_output=True, text=True, timeout=120)

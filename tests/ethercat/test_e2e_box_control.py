@@ -8,7 +8,7 @@ import pytest
 
 from cranecat.control.base import MODE_CODES
 from cranecat.ethercat import SegmentMismatchError
-from cranecat.ethercat.session import run_session
+from cranecat.session.bus_session import run_session
 
 pytestmark = pytest.mark.usefixtures("needs_netns")
 

@@ -7,7 +7,7 @@ from cranecat.control import ControlConfig, OperatorInput, make_controller
 from cranecat.plant import CranePlant, PlantParams
 from cranecat.sim.firmware_io import FirmwareIO
 from cranecat.sim.log import COLUMNS, error_stats, summary
-from cranecat.sim.loop import run_loop
+from cranecat.session.loop import run_loop
 from cranecat.sim.scenarios import Scenario, make_scenario
 
 

@@ -42,7 +42,7 @@ class BoxWorld:
     digital: list[bool] = field(default_factory=lambda: [False] * 8)     # EK1818 ch1..ch8
     lamps: dict[str, bool] = field(default_factory=dict)
     script: list[tuple[float, str, str]] = field(default_factory=list)
-    joystick: object = None         # cranecat.ethercat.joystick_device.JoystickDevice: sticks + buttons
+    joystick: object = None         # cranecat.hid.joystick_device.JoystickDevice: sticks + buttons
     _script_pos: int = 0
 
     def __post_init__(self) -> None:
@@ -106,7 +106,7 @@ class BoxWorld:
         left, left-front, right, right-front); the selectors stay with script and socket."""
         from cranecat.control import ControlConfig
         from cranecat.control.joystick import OperatorInput
-        from cranecat.ethercat.joystick_device import JoystickDevice
+        from cranecat.hid.joystick_device import JoystickDevice
         self.joystick = JoystickDevice(path, ControlConfig.load(None, "cranecat").joystick, OperatorInput())
 
     def advance(self, now_s: float) -> None:

@@ -24,18 +24,14 @@ from .sii import EepromImage
 # Bus order of the bench (docs/CONTRACTS.md): output slave first.
 SLAVE_KEYS = ("output_slave", "input_slave")
 _GENERATED_NAMES = {"output_slave": "CRANECAT_OUTPUT.bin", "input_slave": "CRANECAT_INPUT.bin"}
-_REFERENCE_NAMES = {"output_slave": "OUTPUT_SLAVE.bin", "input_slave": "INPUT_SLAVE.bin"}
 SEGMENT_KINDS = ("crane", "bench")
 
 
 def default_image_path(key: str) -> Path:
-    """The generated image when present, else the seed's reference image (our slaves); the
-    generated image of the third-party device at that position otherwise."""
+    """The image `cranecat gen` writes for the device at this position (esi/generated/):
+    our slaves' from esi/slaves.yaml, the Beckhoff devices' from esi/segment.yaml."""
     if key in _GENERATED_NAMES:
-        generated = REPO_ROOT / "esi" / "generated" / _GENERATED_NAMES[key]
-        if generated.exists():
-            return generated
-        return REPO_ROOT / "tests" / "reference" / _REFERENCE_NAMES[key]
+        return REPO_ROOT / "esi" / "generated" / _GENERATED_NAMES[key]
     from cranecat.pdo import generated_segment
     return REPO_ROOT / "esi" / "generated" / f"{generated_segment.DEVICES[key]['name']}.bin"
 
@@ -113,7 +109,7 @@ def build_segment(*, app: str = "loopback", strict: bool = False, devices: list[
     images, slaves = {}, []
     for dev in devices:
         if not dev.image.exists():
-            raise FileNotFoundError(f"SII image for {dev.key} not found: {dev.image}")
+            raise FileNotFoundError(f"SII image for {dev.key} not found: {dev.image} (run `cranecat gen`)")
         persist = eeprom_dir / f"{dev.key}.bin" if eeprom_dir is not None else None
         images[dev.key] = EepromImage.load(dev.image, persist)
         slaves.append(Esc(dev.key, images[dev.key], strict=strict if dev.strict is None else dev.strict,

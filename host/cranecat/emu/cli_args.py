@@ -1,6 +1,7 @@
 """Argument parsing and start-up shared by `cranecat emu` and `python -m cranecat.emu`."""
 from __future__ import annotations
 
+from cranecat.errors import EXIT_INPUT, EXIT_IO, CranecatError
 import argparse
 from pathlib import Path
 
@@ -10,8 +11,12 @@ from pathlib import Path
 FIRMWARE_BACKENDS = ("native",)
 
 
-class EmuStartError(Exception):
+class EmuStartError(CranecatError):
     """Start-up problem meant for the user (bad interface, missing image, ...)."""
+
+    def __init__(self, message: str, exit_code: int = EXIT_IO):
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,7 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="how the firmware runs: native = its code built for the host "
                              "(python -m cranecat.emu.firmware_lib builds it)")
     parser.add_argument("--al-mode", choices=("emulation", "strict"), default="emulation",
-                        help="emulation: ESC device emulation like the EasyCAT; strict: full AL state machine with AL codes")
+                        help="emulation: ESC device emulation like the EasyCAT; "
+                             "strict: full AL state machine with AL codes")
     parser.add_argument("--sii-output", type=Path, help="SII image of the output slave (position 0)")
     parser.add_argument("--sii-input", type=Path, help="SII image of the input slave (position 1)")
     parser.add_argument("--eeprom-dir", type=Path, help="persist EEPROM writes to DIR/<slave key>.bin")
@@ -68,13 +74,16 @@ def run(args: argparse.Namespace) -> int:
                        controller=args.controller)
     sii_paths = {"output_slave": args.sii_output, "input_slave": args.sii_input}
     if (args.box_script is not None or args.box_joystick) and args.segment != "crane":
-        raise EmuStartError("--box-script / --box-joystick need the crane segment (the bench has no control box)")
+        raise EmuStartError("--box-script / --box-joystick need the crane segment (the bench has no control box)",
+                            EXIT_INPUT)
     try:
         devices = crane_devices(sii_paths) if args.segment == "crane" else bench_devices(sii_paths)
         emulated = build_segment(app=app, strict=args.al_mode == "strict", devices=devices,
                                  eeprom_dir=args.eeprom_dir, plant_setup=setup, box_script=args.box_script,
                                  box_joystick=args.box_joystick)
-    except (FileNotFoundError, ValueError, OSError) as exc:
+    except (FileNotFoundError, ValueError) as exc:     # a named image / box script missing or bad: bad input
+        raise EmuStartError(str(exc), EXIT_INPUT) from exc
+    except OSError as exc:
         raise EmuStartError(str(exc)) from exc
     options = ServerOptions(iface=args.iface, control_path=args.control, ready_file=args.ready_file,
                             app_period_s=args.app_period_ms / 1000.0, verbose=args.verbose,

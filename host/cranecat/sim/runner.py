@@ -7,10 +7,10 @@ from typing import Callable
 
 from cranecat.control import ControlConfig, make_controller
 from cranecat.plant import CranePlant, PlantParams
+from cranecat.session.loop import run_loop
 
-from .log import CycleLog, summary
 from .firmware_io import FirmwareIO
-from .loop import run_loop
+from .log import CycleLog, summary
 from .scenarios import Scenario, make_scenario
 
 # Each controller runs with the input firmware build it was made for: the seed's MA-32 tilt

@@ -11,11 +11,16 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from .bus import BusConfig
-from .cyclic import RttSummary
-from .io import EtherCatIO, ethercat_io
-from .realtime import fifo_priority
+from cranecat.ethercat.bus import BusConfig
+from cranecat.ethercat.cyclic import RttSummary
+from cranecat.ethercat.io import ethercat_io
+from cranecat.realtime import fifo_priority
+
+if TYPE_CHECKING:
+    from cranecat.sim.log import CycleLog
+    from cranecat.sim.scenarios import Scenario
 
 MODES = ("manual", "auto", "path")
 OPERATORS = ("box", "gamepad", "script")
@@ -24,8 +29,8 @@ DEVICE_SESSION_S = 120.0  # default length of a joystick-device or control-box s
 
 @dataclass
 class SessionResult:
-    log: object  # cranecat.sim.log.CycleLog
-    scenario: object
+    log: CycleLog
+    scenario: Scenario
     summary: dict
     bus: RttSummary
     events: list[str]
@@ -110,7 +115,8 @@ def _finite(value):
 
 
 def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s: float = 0.01,
-                controller: str = "cranecat", duration_s: float | None = None,
+                controller: str = "cranecat", config_file: Path | None = None,
+                duration_s: float | None = None,
                 watchdog_ms: float = 50.0, joystick: str | None = None, netns: str | None = None,
                 out_dir: Path | None = None, progress: Callable[[float, float], None] | None = None,
                 on_event: Callable | None = None, rt_priority: int | None = None,
@@ -120,26 +126,27 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
     "bench": our two slaves, operator "script" (or "gamepad" with `joystick`)."""
     from cranecat.control import ControlConfig, make_controller
     from cranecat.sim.log import summary as sim_summary
-    from cranecat.sim.loop import run_loop
+    from cranecat.session.loop import run_loop
 
-    from .control_box import ControlBox
+    from cranecat.errors import InputError
+    from cranecat.ethercat.control_box import ControlBox
 
     if operator is None:
         operator = "box" if segment == "crane" else "gamepad" if joystick else "script"
     if operator not in OPERATORS:
-        raise ValueError(f"unknown operator {operator!r}; choose one of {OPERATORS}")
+        raise InputError(f"unknown operator {operator!r}; choose one of {', '.join(OPERATORS)}")
     if operator == "box" and segment != "crane":
-        raise ValueError("--operator box needs the crane segment (the bench has no control box)")
+        raise InputError("--operator box needs the crane segment (the bench has no control box)")
     if operator == "gamepad" and not joystick:
         joystick = "/dev/input/js0"
-    config = ControlConfig.load(None, controller)
+    config = ControlConfig.load(config_file, controller)
     ctrl = make_controller(controller, config, dt=period_s)
     box = ControlBox() if segment == "crane" else None
     device = None
     if operator == "gamepad":
         from cranecat.control.joystick import OperatorInput
 
-        from .joystick_device import JoystickDevice
+        from cranecat.hid.joystick_device import JoystickDevice
 
         device = JoystickDevice(joystick, config.joystick,
                                 OperatorInput(manual=mode == "manual", auto=mode != "manual", heave=heave))
@@ -148,7 +155,6 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
     try:
         with fifo_priority(rt_priority), ethercat_io(iface, options, netns=netns, on_event=on_event,
                                                      segment=segment, box=box) as io:
-            io: EtherCatIO
             log = run_loop(io, ctrl, scenario, period_s, duration_s=duration_s, progress=progress)
             bus_summary = io.stats.summary()
             events = [f"cycle {cycle}: {event}" for cycle, event in io.events]
