@@ -12,6 +12,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from cranecat.esi.datatypes import BY_COE_CODE
 from cranecat.esi.sii import SiiImage
@@ -42,7 +43,7 @@ class BoxWorld:
     digital: list[bool] = field(default_factory=lambda: [False] * 8)     # EK1818 ch1..ch8
     lamps: dict[str, bool] = field(default_factory=dict)
     script: list[tuple[float, str, str]] = field(default_factory=list)
-    joystick: object = None         # cranecat.hid.joystick_device.JoystickDevice: sticks + buttons
+    joystick: Any = None            # cranecat.hid.joystick_device.JoystickDevice: sticks + buttons
     _script_pos: int = 0
 
     def __post_init__(self) -> None:
@@ -145,8 +146,8 @@ class Ek1818App:
         self.world.advance(now_s)
         pdi.write_inputs(self.tx.encode_fast({f"ch{n + 1}": v for n, v in enumerate(self.world.digital)}))
         raw = pdi.read_outputs()
-        live = raw is not None and len(raw) == self.rx.size and pdi.operational and pdi.watchdog_ok
-        self.outputs = self.rx.decode_fast(raw) if live else {}
+        live = len(raw or b"") == self.rx.size and pdi.operational and pdi.watchdog_ok
+        self.outputs = self.rx.decode_fast(raw) if raw is not None and live else {}
         lamps = {sig: bool(self.outputs.get(name, False)) for sig, name in self.lamp_fields.items()}
         if lamps != self.world.lamps:
             print("cranecat-emu: box lamps " + " ".join(f"{k}={int(v)}" for k, v in sorted(lamps.items())),
@@ -215,7 +216,8 @@ class El3255App:
         return 1 if counts < limit else 2 if counts > limit else 3
 
     def summary(self) -> str:
-        return f"app=el3255 {self.sdo.counters.summary()} mbx_repeated={self.mailbox.counters.repeated} " + self.world.summary()
+        return (f"app=el3255 {self.sdo.counters.summary()} mbx_repeated={self.mailbox.counters.repeated} "
+                + self.world.summary())
 
 
 def build_el3255_od(dev: dict, sii: SiiImage) -> ObjectDictionary:
@@ -251,14 +253,15 @@ def build_el3255_od(dev: dict, sii: SiiImage) -> ObjectDictionary:
         od.record(index, f"AI Inputs Ch.{n + 1}", entries)
         od.record(0x8000 + (index - 0x6000), f"AI Settings Ch.{n + 1}", [
             (6, "Enable filter", "BOOL", 1, "rw"), (7, "Enable limit 1", "BOOL", 0, "rw"),
-            (8, "Enable limit 2", "BOOL", 0, "rw"), (0x13, "Limit 1", "INT", 0, "rw"), (0x14, "Limit 2", "INT", 0, "rw"),
+            (8, "Enable limit 2", "BOOL", 0, "rw"), (0x13, "Limit 1", "INT", 0, "rw"),
+            (0x14, "Limit 2", "INT", 0, "rw"),
             (0x15, "Filter settings", "UINT", 0, "rw_preop")])
     return od
 
 
 def build_box_applications(keys: list[str], world: BoxWorld, siis: dict[str, SiiImage]) -> dict:
     """Applications of the Beckhoff positions among `keys`, by device name in the layout."""
-    apps = {}
+    apps: dict[str, Any] = {}
     for key in keys:
         name = _layout().DEVICES[key]["name"]
         if name == "EL3255":

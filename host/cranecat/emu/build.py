@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 from cranecat import REPO_ROOT
 
@@ -73,7 +73,7 @@ class EmulatedSegment:
     app_kind: str = "loopback"
     plant_setup: PlantSetup = PlantSetup()
     devices: list[EmulatedDevice] = field(default_factory=list)
-    box: object = None              # cranecat.emu.beckhoff.BoxWorld when the box is emulated
+    box: Any = None                 # cranecat.emu.beckhoff.BoxWorld when the box is emulated
     box_script: Path | None = None
 
     def restart_applications(self) -> None:
@@ -100,7 +100,7 @@ def _applications(devices: list[EmulatedDevice], app: str, setup: PlantSetup, bo
 
 
 def build_segment(*, app: str = "loopback", strict: bool = False, devices: list[EmulatedDevice] | None = None,
-                  sii_paths: dict[str, Path] | None = None, eeprom_dir: Path | None = None,
+                  sii_paths: dict[str, Path | None] | None = None, eeprom_dir: Path | None = None,
                   plant_setup: PlantSetup = PlantSetup(), clock: Callable[[], float] = time.monotonic,
                   eeprom_timing: EepromTiming = EepromTiming(), box_script: Path | None = None,
                   box_joystick: str | None = None) -> EmulatedSegment:

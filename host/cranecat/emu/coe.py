@@ -201,7 +201,8 @@ class SdoServer:
 
     @staticmethod
     def _abort_frame(index: int, sub: int, code: int) -> bytes:
-        return COE_HEADER.pack(SERVICE_SDO_REQUEST << 12) + SDO.pack(CCS_ABORT << 5, index, sub) + struct.pack("<I", code)
+        return (COE_HEADER.pack(SERVICE_SDO_REQUEST << 12) + SDO.pack(CCS_ABORT << 5, index, sub)
+                + struct.pack("<I", code))
 
     # ------------------------------------------------------------------ upload -------
     def _lookup(self, index: int, sub: int) -> OdEntry:

@@ -52,9 +52,10 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
             return "ok box " + emulated.box.summary()
         if verb == "sdo" and len(args) == 1:
             app = emulated.applications.get(args[0])
-            if getattr(app, "sdo", None) is None:
+            sdo, mailbox = getattr(app, "sdo", None), getattr(app, "mailbox", None)
+            if sdo is None or mailbox is None:
                 return f"error {args[0]!r} has no CoE mailbox"
-            return f"ok {args[0]} {app.sdo.counters.summary()} mbx_received={app.mailbox.counters.received}"
+            return f"ok {args[0]} {sdo.counters.summary()} mbx_received={mailbox.counters.received}"
         if verb == "device-fault" and len(args) == 4 and args[3] in ("on", "off"):
             app = emulated.applications.get(args[0])
             inject = getattr(app, "device_fault", None)

@@ -394,7 +394,8 @@ class Esc:
             self.mem[expected.start:expected.start + len(data)] = data
 
     def _mailbox_sm(self, master_writes: bool) -> SyncManager | None:
-        return next((sm for sm in self.active_sms if sm.config.mailbox and sm.config.ecat_writes == master_writes), None)
+        return next((sm for sm in self.active_sms
+                     if sm.config.mailbox and sm.config.ecat_writes == master_writes), None)
 
     def pdi_read_mailbox(self) -> bytes | None:
         """A complete request the master wrote into the mailbox-out SM (SM0); None if none."""

@@ -180,7 +180,8 @@ def _mailbox(m: YMap, ctx: spec._Ctx, sms) -> Mailbox | None:
     pc = c.child(mb, "protocols")
     for i, word in enumerate(spec._sequence(mb["protocols"], pc)):
         if word not in MAILBOX_PROTOCOLS:
-            raise pc.child(mb["protocols"], i).error(f"unknown protocol {word!r} (known: {', '.join(MAILBOX_PROTOCOLS)})")
+            known = ", ".join(MAILBOX_PROTOCOLS)
+            raise pc.child(mb["protocols"], i).error(f"unknown protocol {word!r} (known: {known})")
         protocols |= MAILBOX_PROTOCOLS[word]
     details = 0
     if "coe" in mb:
@@ -253,7 +254,8 @@ def _signals(value: Any, ctx: spec._Ctx, pos: BusPosition) -> tuple[Signal, ...]
             lc = c.child(sm, "lost_when")
             for i, bit in enumerate(spec._sequence(sm["lost_when"], lc)):
                 if not isinstance(bit, str) or not _fields(pos.device, "tx").get(bit):
-                    raise lc.child(sm["lost_when"], i).error(f"{bit!r} is not a bit field of {pos.device.name}'s inputs")
+                    raise lc.child(sm["lost_when"], i).error(
+                        f"{bit!r} is not a bit field of {pos.device.name}'s inputs")
                 lost.append(bit)
         signals.append(Signal(name, pos.key, direction, field, tuple(lost)))
     return tuple(signals)

@@ -59,8 +59,9 @@ class ControlBox:
             switch[name] = bool(record[sig["field"]]) if record is not None else False
         auto = switch["auto_selector"] and not lost
         self.reading = BoxReading(manual=switch["manual_selector"], auto=auto,
-                                  auto_switch=switch["auto_selector"], joystick_raw=tuple(raw),
-                                  buttons=tuple(switch[b] for b in BUTTONS), lost=tuple(lost))
+                                  auto_switch=switch["auto_selector"], joystick_raw=(raw[0], raw[1], raw[2], raw[3]),
+                                  buttons=(switch[BUTTONS[0]], switch[BUTTONS[1]], switch[BUTTONS[2]],
+                                           switch[BUTTONS[3]]), lost=tuple(lost))
         self.lost_cycles += bool(lost)
         return self.reading
 

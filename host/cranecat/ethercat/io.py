@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+from typing import Any
 from collections.abc import Callable, Iterator, Mapping
 
 from .bus import Bus, BusConfig, RecoveryEvent, open_bus
@@ -110,7 +111,7 @@ def ethercat_io(iface: str, options: BusConfig | None = None, interface: str = "
     bus (default: the bus implementation's own, the bench)."""
     from .segment import expected_segment
 
-    kwargs = {"netns": netns} if netns else {}
+    kwargs: dict[str, Any] = {"netns": netns} if netns else {}
     if segment is not None:
         kwargs["expected"] = expected_segment(segment)
     bus = open_bus(interface, iface, options, **kwargs)

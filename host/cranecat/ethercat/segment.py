@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from .errors import SegmentMismatchError
 
@@ -60,8 +61,8 @@ def expected_segment(segment: str = "bench") -> list[ExpectedSlave]:
 
         slaves = []
         for key in layout.POSITIONS:
-            dev = layout.DEVICES[key]
-            pdos = dev["pdos"]
+            dev: dict[str, Any] = layout.DEVICES[key]
+            pdos: dict[str, Any] = dev["pdos"]
             slaves.append(ExpectedSlave(
                 key=key, name=dev["name"], vendor_id=int(dev["vendor_id"]), product_code=int(dev["product_code"]),
                 revision=int(dev["revision"]), input_bytes=int(pdos["tx"]["size"]) if "tx" in pdos else 0,

@@ -63,7 +63,7 @@ def build_scenario(mode: str, heave: bool, config, joystick=None):
     return scenario
 
 
-def box_scenario(mode: str, heave: bool, box) -> "object":
+def box_scenario(mode: str, heave: bool, box) -> "Scenario":
     """The operator at the crane's control box: selectors, joysticks and buttons as the box
     reads them; the HMI switches from the mode (path: PATH on, Start Path held while Auto is
     selected, so switching to Auto starts the path; heave: the Heave switch)."""
@@ -148,7 +148,7 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
 
         from cranecat.hid.joystick_device import JoystickDevice
 
-        device = JoystickDevice(joystick, config.joystick,
+        device = JoystickDevice(joystick or "/dev/input/js0", config.joystick,
                                 OperatorInput(manual=mode == "manual", auto=mode != "manual", heave=heave))
     scenario = box_scenario(mode, heave, box) if operator == "box" else build_scenario(mode, heave, config, device)
     options = BusConfig(period_s=period_s, watchdog_ms=watchdog_ms)
