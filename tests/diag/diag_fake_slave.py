@@ -150,7 +150,9 @@ class FakeSlave(threading.Thread):
                 if self.counter % 25 == 0:
                     self._write(self.line("STA", self.sta_fields))
                     self._write(self.line("ESC", self.esc_fields))
-                if self.counter == 10:
+                # The event repeats: a reader that starts late (loaded machine, baud
+                # probe) must still get one.
+                if self.counter % 50 == 10:
                     self._write(self.line("EVT", self.evt_fields))
             time.sleep(self.interval)
 
