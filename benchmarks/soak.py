@@ -124,7 +124,9 @@ def _late_outside_faults(record: SoakRecord, period_s: float) -> tuple[list[str]
             inside += 1
             continue
         nearest = min(record.faults, key=lambda f: abs(f.start_s - b), default=None)
-        where = f", {b - nearest.start_s:+.2f} s from the {nearest.kind} at {nearest.start_s - t0:.1f} s" if nearest else ""
+        where = ""
+        if nearest is not None:
+            where = f", {b - nearest.start_s:+.2f} s from the {nearest.kind} at {nearest.start_s - t0:.1f} s"
         late.append(f"{(b - a) * 1000:.0f} ms at {b - t0:.1f} s{where}")
     return late, inside
 

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cranecat.control import AUTO, IDLE, MANUAL, OperatorInput, make_controller
+from cranecat.control import IDLE, MANUAL, OperatorInput, make_controller
 from cranecat.control.base import sensor_fault
 from cranecat.pdo import codec
 from control_helpers import Q0, record

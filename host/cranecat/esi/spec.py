@@ -29,8 +29,10 @@ C_KEYWORDS = frozenset("""
 HEADER_BYTES = 14            # SII words 0..6 hold the ESC configuration (ConfigData)
 DIRECTION_KEYS = {"txpdo": "tx", "rxpdo": "rx"}
 MAX_NAME_BYTES = 255
-#: Process RAM of an ESC starts above its register area; sync managers live there.
+#: Process RAM of an ESC starts above its register area; sync managers live there, or on the
+#: ESC's digital I/O registers 0x0F00..0x0F1F (ET1100/ET1200 terminals map their bits there).
 PROCESS_RAM_START = 0x1000
+DIGITAL_IO = (0x0F00, 0x0F1F)
 #: SOEM keeps at most EC_MAXFMMU = 4 FMMUs per slave.
 MAX_FMMUS = 4
 PDO_INDEX_RANGE = {"rx": (0x1600, 0x17FF), "tx": (0x1A00, 0x1BFF)}
@@ -328,15 +330,17 @@ def _sm_footprint(sm: SyncManager) -> int:
 
 def _check_sm_placement(sms, sm_list: YSeq, ctx: _Ctx) -> None:
     """Every SM in process RAM (not the register area), inside 0xFFFF, none overlapping."""
-    placed = []
+    placed: list[tuple[int, int, int]] = []
     for i, sm in enumerate(sms):
         if not sm.length:
             continue
         c = ctx.child(sm_list, i)
         end = sm.start + _sm_footprint(sm) - 1
-        if sm.start < PROCESS_RAM_START:
+        in_dio = DIGITAL_IO[0] <= sm.start and end <= DIGITAL_IO[1]
+        if sm.start < PROCESS_RAM_START and not in_dio:
             raise c.error(f"start 0x{sm.start:04X} is in the ESC register area (process RAM starts at "
-                          f"0x{PROCESS_RAM_START:04X})")
+                          f"0x{PROCESS_RAM_START:04X}; only the digital I/O registers 0x{DIGITAL_IO[0]:04X}.."
+                          f"0x{DIGITAL_IO[1]:04X} below it)")
         if end > 0xFFFF:
             raise c.error(f"0x{sm.start:04X}..0x{end:X} runs past 0xFFFF")
         for other, o_start, o_end in placed:
@@ -448,8 +452,8 @@ def _type(m: YMap, ctx: _Ctx, default: str | None = None):
 
 
 def _entry(value: Any, ctx: _Ctx, offset: int, names: dict[str, str]) -> Entry:
-    m = _mapping(value, ctx, {"name", "type", "unit", "description", "min", "max", "neutral", "bits"},
-                 {"name", "type"})
+    m = _mapping(value, ctx, {"name", "type", "unit", "description", "min", "max", "neutral", "bits",
+                              "subindex"}, {"name", "type"})
     name = _identifier(m, "name", ctx)
     _claim_name(name, names, ctx.child(m, "name"))
     dtype = _type(m, ctx)
@@ -470,6 +474,7 @@ def _entry(value: Any, ctx: _Ctx, offset: int, names: dict[str, str]) -> Entry:
         raise ctx.child(m, "unit").error(f"{unit!r}: a unit is one line of printable ASCII")
     return Entry(name=name, type=dtype, offset=offset, unit=unit,
                  description=_str(m, "description", ctx, ""), bits=bits,
+                 subindex=_int(m, "subindex", ctx, 1, 0xFF, None),
                  **(dict(zip(("min", "max", "neutral"), lim)) if lim else {}))
 
 
@@ -503,7 +508,7 @@ def _bits(value: Any, ctx: _Ctx, word, names: dict[str, str]) -> tuple[BitField,
     fields: list[BitField] = []
     for i, item in enumerate(items):
         c = ctx.child(items, i)
-        m = _mapping(item, c, {"name", "bit", "type", "description"}, {"name", "bit"})
+        m = _mapping(item, c, {"name", "bit", "type", "description", "subindex"}, {"name", "bit"})
         name = _identifier(m, "name", c)
         _claim_name(name, names, c.child(m, "name"))
         dtype = _type(m, c, "BOOL")
@@ -513,7 +518,8 @@ def _bits(value: Any, ctx: _Ctx, word, names: dict[str, str]) -> tuple[BitField,
         if shift + dtype.bits > word.bits:
             raise c.child(m, "bit").error(
                 f"bits {shift}..{shift + dtype.bits - 1} exceed the {word.bits}-bit {word.name} word")
-        new = BitField(name=name, shift=shift, width=dtype.bits, type=dtype, description=_str(m, "description", c, ""))
+        new = BitField(name=name, shift=shift, width=dtype.bits, type=dtype, description=_str(m, "description", c, ""),
+                       subindex=_int(m, "subindex", c, 1, 0xFF, None))
         for old in fields:
             if new.mask & old.mask:
                 raise c.child(m, "bit").error(

@@ -193,7 +193,6 @@ class Codec:
             lines.append(f"        if any(k in values for k in ({keys},)):")
             lines.append(f"            w{i} = 0")
             for b in bits:
-                mask = (1 << b["width"]) - 1
                 lines.append(f"            b = _bit_value({b['name']!r}, get({b['name']!r}, 0), {b['width']})")
                 lines.append(f"            w{i} |= b << {b['shift']}" if b["shift"] else f"            w{i} |= b")
             args.append(f"w{i}")

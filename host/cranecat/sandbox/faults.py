@@ -67,20 +67,25 @@ class FaultInjector:
         with err:
             self.process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=err, stdin=subprocess.DEVNULL)
 
+    def _running(self) -> subprocess.Popen:
+        if self.process is None:
+            raise RuntimeError("the emulator was stopped (FaultInjector closed)")
+        return self.process
+
     def _start(self) -> Fault:
         """Spawn the emulator, wait (non-blocking) until its ready file appears."""
         self._spawn()
         deadline = time.monotonic() + self.ready_timeout_s
         while not os.path.exists(self._ready_path):
-            if self.process.poll() is not None:
-                raise RuntimeError(f"emulator exited with code {self.process.returncode} before it was ready")
+            if self._running().poll() is not None:
+                raise RuntimeError(f"emulator exited with code {self._running().returncode} before it was ready")
             if time.monotonic() > deadline:
                 raise RuntimeError(f"emulator not ready within {self.ready_timeout_s:g} s")
             yield 0.005
         if self.rt_priority:
             from cranecat.realtime import set_fifo
 
-            set_fifo(self.process.pid, self.rt_priority)
+            set_fifo(self._running().pid, self.rt_priority)
 
     def command(self, line: str) -> str:
         return send_command(self.control_path, line)
@@ -88,7 +93,7 @@ class FaultInjector:
     # -- faults -------------------------------------------------------------------------
     def stall(self, seconds: float) -> Fault:
         """The whole segment stops answering (frames queue up) and then resumes."""
-        pid = self.process.pid
+        pid = self._running().pid
         os.kill(pid, signal.SIGSTOP)
         try:
             yield seconds
@@ -98,8 +103,8 @@ class FaultInjector:
     def kill_restart(self, gap_s: float = 0.1) -> Fault:
         """Power loss of every slave: SIGKILL, then a fresh emulator (INIT, no station
         addresses, no SM/FMMU/watchdog setup) once it says ready."""
-        self.process.kill()
-        while self.process.poll() is None:
+        self._running().kill()
+        while self._running().poll() is None:
             yield 0.001
         yield gap_s
         self.restarts += 1
