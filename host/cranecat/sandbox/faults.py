@@ -42,7 +42,9 @@ class FaultInjector:
     def __init__(self, segment: VethSegment, extra_args: Sequence[str] = (), rt_priority: int | None = None,
                  ready_timeout_s: float = 30.0):
         self.segment = segment
-        self.extra_args = list(extra_args)
+        # The bench segment (the two cranecat slaves), as running_emulator and the library's
+        # expected segment default to; the emulator's own default is the crane's full segment.
+        self.extra_args = list(extra_args) if "--segment" in extra_args else ["--segment", "bench", *extra_args]
         self.rt_priority = rt_priority
         self.ready_timeout_s = ready_timeout_s
         self._dir = tempfile.mkdtemp(prefix="cranecat-faults-")
