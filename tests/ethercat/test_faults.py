@@ -41,6 +41,7 @@ NEUTRAL = {f"applied_{name.removeprefix('servo_')}": int(n) for name, lo, hi, n 
 class Cycle:
     end_s: float
     valid: bool
+    output_slave_valid: bool
     wkc: int
     sent_neutral: bool
 
@@ -95,7 +96,7 @@ def _run_with_fault(bus, fault) -> tuple[Run, EtherCatIO]:
             inputs = io.exchange({"output_slave": FULL, "input_slave": {}}, 0.0)
             command = sent[-1]
             run.cycles.append(Cycle(time.monotonic(), all(v is not None for v in inputs.values()),
-                                    bus._last_wkc,
+                                    inputs["output_slave"] is not None, bus._last_wkc,
                                     all(command[k] == NEUTRAL[f"applied_{k.removeprefix('servo_')}"]
                                         for k in FULL)))
     run.fault_start_s, run.fault_end_s = runner.started_s, runner.ended_s
@@ -119,10 +120,11 @@ def _assert_recovered(run: Run, io: EtherCatIO, bus, max_wkc_errors: int):
     during = run.intervals(run.fault_start_s, run.fault_end_s + 0.3)
     assert during and max(during) < 5 * PERIOD_S, f"a cycle took {max(during) * 1e3:.0f} ms"
     assert len(during) >= 0.6 * (run.fault_end_s + 0.3 - run.fault_start_s) / PERIOD_S
-    # Outputs neutral whenever inputs were not fresh: from the third invalid cycle in a row on.
+    # Outputs neutral whenever the output slave's data were not fresh: from the third invalid
+    # cycle in a row on.
     streak = 0
     for before, cycle in zip(run.cycles, run.cycles[1:]):
-        streak = 0 if before.valid else streak + 1
+        streak = 0 if before.output_slave_valid else streak + 1
         if streak >= 2:
             assert cycle.sent_neutral, "a command went out although the inputs were stale"
     assert io.outages, "no outage recorded"

@@ -22,9 +22,8 @@ log = logging.getLogger(__name__)
 
 HEARTBEAT_FIELD = "heartbeat"
 HEARTBEAT_DEVICE = "output_slave"
-#: Consecutive cycles without valid inputs after which the outputs are forced neutral (the
-#: controller may hold its last command over one missing frame; a known-down slave or a
-#: silent segment forces neutral at once).
+#: Consecutive cycles without valid output-slave data after which the outputs are forced
+#: neutral (the controller may hold its last command over one missing frame).
 STALE_INPUT_CYCLES = 2
 
 
@@ -87,9 +86,9 @@ class EtherCatIO:
 
     @property
     def inputs_fresh(self) -> bool:
-        """False once the inputs were invalid long enough (or a slave is known down) that the
-        outputs go out neutral."""
-        return self._invalid_streak < STALE_INPUT_CYCLES and not self.bus.degraded
+        """False once the output slave's data were invalid long enough that the outputs go out
+        neutral (another slave away does not count: the controller decides with its None)."""
+        return self._invalid_streak < STALE_INPUT_CYCLES
 
     def _encode(self, outputs: Mapping[str, Mapping | None]) -> dict[str, bytes]:
         raw = {}
@@ -127,13 +126,13 @@ class EtherCatIO:
         }
         if self.box is not None:
             self.box.update(inputs)
+        self._invalid_streak = 0 if inputs.get(HEARTBEAT_DEVICE) is not None else self._invalid_streak + 1
         self._track_outage(all(v is not None for v in inputs.values()), result.wkc >= 0, result.ok, replied_at)
         return inputs
 
     def _track_outage(self, valid: bool, answered: bool, ok: bool, replied_at: float) -> None:
         now = time.monotonic()
         if not valid:
-            self._invalid_streak += 1
             if self._outage_start is None:
                 self._outage_start = (self.stats.cycles, now, self.stats.wkc_errors - (0 if ok else 1))
                 self._answered_at = None
@@ -142,7 +141,6 @@ class EtherCatIO:
             elif self._answered_at is None:
                 self._answered_at = replied_at
             return
-        self._invalid_streak = 0
         if self._outage_start is not None and not self.bus.degraded:
             cycle, start, errors = self._outage_start
             answered_at = self._answered_at if self._answered_at is not None else now
