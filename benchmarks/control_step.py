@@ -11,6 +11,11 @@ What is timed, in one run, all CPU time of this thread (time.thread_time_ns), pe
   was generated (FKinSpace, IKinSpace 5-joint chain eomg 1e-5 / ev 1e-7, JacobianSpace + pinv
   for q4dot, the PLC's PID and servo mapping), on the frames of a seed-controller run.
 Only Auto cycles with the path running are counted (the other modes do far less work).
+Each timed set runs one untimed warm-up pass first, under steady_gc (the master loop's GC
+policy: collect, freeze, so only the loop's own objects are tracked). The machine's load is
+stated: the load average, and the CPU time other processes used during the timing, from
+/proc/stat (CPU time per step is this thread's own, but a busy neighbour on the same core
+still slows it through caches and frequency).
 Goal: the cranecat controller's p99 <= 50 us (5 % of a 1 kHz cycle) and its median >= 200x
 faster than the modern-robotics baseline.
 
@@ -33,11 +38,11 @@ from cranecat.kinematics.geometry import L1, L2, L3, L4, L5, L6
 from cranecat.pdo import codec
 from cranecat.plant import CranePlant, PlantParams
 from cranecat.realtime import fifo_priority, steady_gc
+from cranecat.session.loop import SERVO_KEYS
 from cranecat.sim.firmware_io import FirmwareIO
 from cranecat.sim.runner import FIRMWARE_FILTER
 from cranecat.sim.scenarios import make_scenario
 
-SERVO_KEYS = ("servo_slew", "servo_jib", "servo_rotator", "servo_boom", "servo_claw", "servo_telescope")
 
 
 def record_session(controller_name: str, cycles: int):
@@ -64,7 +69,8 @@ def record_session(controller_name: str, cycles: int):
 
 
 def master_step(controller, tx_codec, rx_codec, frame_in, op, now, heartbeat):
-    """What the master does each cycle: decode input PDO -> controller -> encode output PDO."""
+    """What the master does each cycle (cranecat.ethercat.io + cranecat.session.loop): decode
+    input PDO -> controller -> output record -> encode output PDO."""
     rec = tx_codec.decode_fast(frame_in)
     out = controller.step({"input_slave": rec}, op, now)
     rx = dict(zip(SERVO_KEYS, out.counts))
@@ -72,16 +78,14 @@ def master_step(controller, tx_codec, rx_codec, frame_in, op, now, heartbeat):
     return rx_codec.encode_fast(rx), out
 
 
-def replay(controller_name: str, session, passes: int = 3, rt_priority: int = 0) -> list[float]:
-    """Time master_step on the recorded frames, `passes` times, each with a fresh controller
-    (which must take the same decisions: checked frame by frame). Under steady_gc, as the
-    master's loop runs (cranecat.ethercat.io), and at SCHED_FIFO `rt_priority` if given, as
-    `cranecat run --rt-priority` runs it."""
-    samples: list[float] = []
+def replay(controller_name: str, session, passes: int = 3, rt_priority: int = 0) -> list[list[float]]:
+    """Time master_step on the recorded frames, `passes` times after one untimed warm-up pass,
+    each with a fresh controller (which must take the same decisions: checked frame by frame).
+    Under steady_gc, as the master's loop runs (cranecat.ethercat.io), and at SCHED_FIFO
+    `rt_priority` if given, as `cranecat run --rt-priority` runs it. One list per pass."""
     with fifo_priority(rt_priority), steady_gc():
-        for _ in range(passes):
-            samples += _replay_once(controller_name, session)
-    return samples
+        _replay_once(controller_name, session)
+        return [_replay_once(controller_name, session) for _ in range(passes)]
 
 
 def _replay_once(controller_name: str, session) -> list[float]:
@@ -162,8 +166,12 @@ def time_seed_mr(workload, count: int) -> tuple[list[float], float]:
     dec, enc = codec("input_slave", "tx"), codec("output_slave", "rx")
     seed = SeedWithModernRobotics(ControlConfig.load(None, "seed"))
     stride = max(1, len(workload) // count)
+    steps = workload[::stride][:count]
     samples, worst_ik_diff, frames = [], 0.0, []
-    for k, (frame, x_ref, v_ref) in enumerate(workload[::stride][:count]):
+    for frame, x_ref, v_ref in steps[:20]:          # warm-up, untimed
+        seed.step(dec.decode_fast(frame), np.array(x_ref), np.array(v_ref))
+    seed = SeedWithModernRobotics(ControlConfig.load(None, "seed"))
+    for k, (frame, x_ref, v_ref) in enumerate(steps):
         x_ref, v_ref = np.array(x_ref), np.array(v_ref)
         t0 = time.thread_time_ns()
         rec = dec.decode_fast(frame)
@@ -187,32 +195,76 @@ def p99(samples: list[float]) -> float:
     return statistics.quantiles(samples, n=100)[-1]
 
 
+class MachineLoad:
+    """CPU time the rest of the machine used while a block ran (Linux /proc/stat), in CPUs."""
+
+    def __enter__(self):
+        self._start = self._busy(), time.process_time(), time.monotonic()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        busy0, own0, wall0 = self._start
+        wall = time.monotonic() - wall0
+        busy, own = self._busy(), time.process_time() - own0
+        self.others = max(0.0, (busy - busy0) - own) / wall if busy is not None and wall > 0 else None
+
+    @staticmethod
+    def _busy() -> float | None:
+        """Seconds all CPUs spent not idle since boot (None where /proc/stat does not exist)."""
+        try:
+            with open("/proc/stat") as stat:
+                fields = [int(v) for v in stat.readline().split()[1:]]
+        except (OSError, ValueError):
+            return None
+        idle = fields[3] + (fields[4] if len(fields) > 4 else 0)       # idle + iowait
+        return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+    def describe(self) -> str:
+        if self.others is None:
+            return "other processes' CPU use unknown"
+        return f"other processes used {self.others:.2f} of {os.cpu_count()} CPUs meanwhile"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=6150, help="loop cycles (6150 = the whole path)")
     parser.add_argument("--seed-steps", type=int, default=300, help="steps timed for the modern-robotics baseline")
+    parser.add_argument("--passes", type=int, default=3, help="timed replays of the shipped controllers")
     parser.add_argument("--rt-priority", type=int, default=0, metavar="PRIO",
                         help="time the shipped controllers at SCHED_FIFO PRIO, as `cranecat run --rt-priority` "
                              "runs the master (needs root); default 0 = normal scheduling")
     args = parser.parse_args()
-    cranecat = replay("cranecat", record_session("cranecat", args.cycles), rt_priority=args.rt_priority)
+    cranecat_session = record_session("cranecat", args.cycles)
     seed_session = record_session("seed", args.cycles)
-    seed = replay("seed", seed_session, rt_priority=args.rt_priority)
     seed_workload = [(frame, out.pos_ref, scenario_velocity(now)) for frame, _, now, _, out in seed_session
                      if out.mode == "auto" and out.path_running]
-    slow, ik_diff, _frames = time_seed_mr(seed_workload, args.seed_steps)
+    load_before = os.getloadavg()[0]
+    with MachineLoad() as load:
+        cranecat_passes = replay("cranecat", cranecat_session, passes=args.passes, rt_priority=args.rt_priority)
+        seed_passes = replay("seed", seed_session, passes=args.passes, rt_priority=args.rt_priority)
+        with steady_gc():
+            slow, ik_diff, _frames = time_seed_mr(seed_workload, args.seed_steps)
+    cranecat = [t for samples in cranecat_passes for t in samples]
+    seed = [t for samples in seed_passes for t in samples]
     slow_median = statistics.median(slow)
-    print("one full control step, CPU time: decode input PDO -> controller.step -> encode output PDO")
-    print(f"  shipped controllers timed under steady_gc, scheduling "
-          f"{f'SCHED_FIFO {args.rt_priority}' if args.rt_priority else 'normal'}; "
-          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+    print("one full control step, CPU time of this thread: decode input PDO -> controller.step -> "
+          "output record -> encode output PDO")
+    print(f"  timed under steady_gc after a warm-up pass, scheduling "
+          f"{f'SCHED_FIFO {args.rt_priority}' if args.rt_priority else 'normal'}; machine load: "
+          f"load average {load_before:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs, "
+          f"{load.describe()}")
     print(f"  baseline: seed algorithm with modern-robotics : median {slow_median:8.1f} us   "
           f"p99 {p99(slow):8.1f} us   ({len(slow)} steps)")
     for label, samples in (("cranecat controller (shipped, default)", cranecat),
                            ("seed controller (shipped, PLC logic)  ", seed)):
         median = statistics.median(samples)
         print(f"  {label}: median {median:8.2f} us   p99 {p99(samples):8.2f} us   "
-              f"({len(samples)} steps)   {slow_median / median:5.0f} x the baseline")
+              f"({len(samples)} steps, {args.passes} passes)   {slow_median / median:5.0f} x the baseline")
+    # The same cycles' fastest pass: what the code costs with less of the neighbours' noise
+    # (for reading the figures only; the goal is judged on all samples above).
+    fastest = [min(times) for times in zip(*cranecat_passes)]
+    print(f"  cranecat, each cycle's fastest of {args.passes} passes (noise-reduced, not the goal): "
+          f"median {statistics.median(fastest):.2f} us   p99 {p99(fastest):.2f} us")
     median, worst = statistics.median(cranecat), p99(cranecat)
     ratio = slow_median / median
     p99_met, ratio_met = worst <= GOAL_P99_US, ratio >= GOAL_RATIO
