@@ -42,7 +42,15 @@ def process_data_sm(sii: SiiImage, sm_type: int) -> ProcessDataSm | None:
 
 
 class EepromImage:
-    """The EEPROM contents as a word-addressable store, optionally persisted to a file."""
+    """The EEPROM contents as a word-addressable store, optionally persisted to a file.
+
+    The chip has the size the image's size word (0x3E: KiBit - 1) declares — 4 KiB (24C32
+    class) for our slaves, 2 KiB for the Beckhoff images — or 4 KiB when the word is not
+    sane, at least the next power of two that holds the file. It acknowledges every address,
+    ignores the address bits above its size (an address past the end wraps to the start,
+    also in the middle of an 8-byte read) and reads 0xFF where the file ends before the chip."""
+
+    CHIP_DEFAULT_BYTES = 4096
 
     def __init__(self, image: bytes, persist_path: Path | None = None):
         if len(image) % 2:
@@ -50,6 +58,11 @@ class EepromImage:
         self.data = bytearray(image)
         self.persist_path = persist_path
         self.dirty = False
+        size_word = int.from_bytes(self.data[0x7C:0x7E], "little") if len(self.data) >= 0x7E else 0xFFFF
+        declared = (size_word + 1) * 128 if size_word < 0x100 else self.CHIP_DEFAULT_BYTES
+        self.capacity = 128
+        while self.capacity < max(declared, len(self.data)):
+            self.capacity *= 2
 
     @classmethod
     def load(cls, path: Path, persist_path: Path | None = None) -> "EepromImage":
@@ -60,18 +73,20 @@ class EepromImage:
     def words(self) -> int:
         return len(self.data) // 2
 
-    def read(self, word_address: int, n_bytes: int) -> bytes | None:
-        """n_bytes from word_address; None when the address lies outside the EEPROM (NACK)."""
+    def _byte(self, address: int) -> int:
+        address %= self.capacity
+        return self.data[address] if address < len(self.data) else 0xFF
+
+    def read(self, word_address: int, n_bytes: int) -> bytes:
+        """n_bytes from word_address as the chip returns them (wrapping, 0xFF past the file)."""
         start = word_address * 2
-        if word_address >= self.words:
-            return None
-        chunk = bytes(self.data[start:start + n_bytes])
-        return chunk + b"\xff" * (n_bytes - len(chunk))     # the last read runs past the end
+        return bytes(self._byte(start + i) for i in range(n_bytes))
 
     def write_word(self, word_address: int, value: bytes) -> bool:
-        if word_address >= self.words:
-            return False
-        self.data[word_address * 2: word_address * 2 + 2] = value[:2]
+        start = (word_address * 2) % self.capacity
+        if start + 2 > len(self.data):                  # the chip is larger than the file
+            self.data.extend(b"\xff" * (start + 2 - len(self.data)))
+        self.data[start:start + 2] = value[:2]
         self.dirty = True
         return True
 
