@@ -265,3 +265,71 @@ TEST(Vl53l0x, InitStepsStayBoundedAt100kHz) {
 }
 
 }  // namespace
+
+namespace {
+
+// Transactions a clean init takes from begin() until ranging starts.
+uint32_t cleanInitTransactions() {
+  T t;
+  t.drv.begin();
+  EXPECT_GT(t.pollUntil([&] { return t.drv.ranging(); }, 300), 0);
+  return t.dev.transactions();
+}
+
+// One NACK (address or data) at init transaction k: the driver backs off, re-initialises
+// from register page 0 and ranges again, whatever page the failed step had selected.
+void nackAtEveryInitStep(bool addressNack) {
+  const uint32_t n = cleanInitTransactions();
+  ASSERT_GT(n, 100u);
+  uint32_t dead = 0;
+  for (uint32_t k = 0; k < n; ++k) {
+    T t;
+    t.dev.setDistanceMm(234);
+    t.dev.faults.after = k;
+    if (addressNack) t.dev.faults.addrNack = 1;
+    else t.dev.faults.dataNack = 1;
+    t.drv.begin();
+    uint16_t mm = 0;
+    const bool back = t.pollUntil([&] { return t.drv.takeRange(&mm); }, 400) > 0;
+    EXPECT_TRUE(back) << "NACK at init transaction " << k;
+    if (!back) {
+      ++dead;
+      continue;
+    }
+    EXPECT_EQ(234, mm) << k;
+    EXPECT_TRUE(t.drv.rangeValid()) << k;
+    EXPECT_EQ(1u, t.drv.inits()) << k;
+    EXPECT_LE(t.drv.errors(), 1u) << k;  // the injected NACK, nothing after it
+  }
+  std::printf("[ figure ] VL53L0X %s NACK at each of %u init transactions: %u never ranged\n",
+              addressNack ? "address" : "data", (unsigned)n, (unsigned)dead);
+}
+
+TEST(Vl53l0x, DataNackAtEveryInitStepRecovers) { nackAtEveryInitStep(false); }
+TEST(Vl53l0x, AddressNackAtEveryInitStepRecovers) { nackAtEveryInitStep(true); }
+
+// The master's re-init command in the middle of the init (any page selected) ranges too.
+TEST(Vl53l0x, ReinitCommandAtEveryInitStepRecovers) {
+  const uint32_t n = cleanInitTransactions();
+  uint32_t dead = 0;
+  for (uint32_t k = 1; k < n; k += 1) {
+    T t;
+    t.drv.begin();
+    // run the init one operation at a time until k transactions reached the sensor
+    for (int i = 0; i < 2000 && t.dev.transactions() < k && !t.drv.ranging(); ++i) {
+      t.drv.poll();
+      t.clock.advanceUs(50);
+      t.raw.tickDevices();
+    }
+    t.drv.begin();
+    uint16_t mm = 0;
+    const bool back = t.pollUntil([&] { return t.drv.takeRange(&mm); }, 400) > 0;
+    EXPECT_TRUE(back) << "re-init after init transaction " << k;
+    if (!back) ++dead;
+    EXPECT_EQ(0u, t.drv.errors()) << k;
+  }
+  std::printf("[ figure ] VL53L0X re-init command at each of %u init transactions: %u never "
+              "ranged\n", (unsigned)n, (unsigned)dead);
+}
+
+}  // namespace

@@ -109,6 +109,17 @@ I2cStatus EmuBus::transact(uint8_t addr, const uint8_t* w, uint8_t wlen, uint8_t
   }
   Device& p = *hit[0];  // faults are taken from the first responder
   Faults& f = p.faults;
+  Faults none;
+  if (f.after) {
+    --f.after;
+    return deliver(hit, n, w, wlen, r, rlen, doWrite, doRead, none, bits, timeoutNs);
+  }
+  return deliver(hit, n, w, wlen, r, rlen, doWrite, doRead, f, bits, timeoutNs);
+}
+
+I2cStatus EmuBus::deliver(Device** hit, uint8_t n, const uint8_t* w, uint8_t wlen,
+                                uint8_t* r, uint8_t rlen, bool doWrite, bool doRead,
+                                Faults& f, uint32_t bits, uint64_t timeoutNs) {
   if (f.addrNack) {
     if (f.addrNack != Faults::kForever) --f.addrNack;
     spend(bitsToNs(bits + 1u));

@@ -23,6 +23,9 @@ class EmuTca9548a;
 // Fault injection. Counters are "next N occurrences"; kForever never runs out.
 struct Faults {
   static const uint32_t kForever = 0xFFFFFFFFu;
+  // The counters below apply only after this many more transactions to this device have
+  // passed untouched (a fault at exactly the (after+1)-th transaction).
+  uint32_t after = 0;
   uint32_t addrNack = 0;      // NACK the address byte of the next N transactions
   uint32_t dataNack = 0;      // NACK the next N written data bytes
   uint32_t timeouts = 0;      // next N transactions hang (SCL stretched) until the timeout
@@ -125,6 +128,10 @@ class EmuBus : public cc::I2cBus {
  private:
   cc::I2cStatus transact(uint8_t addr, const uint8_t* w, uint8_t wlen, uint8_t* r,
                          uint8_t rlen, bool doWrite, bool doRead);
+  // The transaction as the addressed devices see it, with the faults f applied.
+  cc::I2cStatus deliver(Device** hit, uint8_t n, const uint8_t* w, uint8_t wlen, uint8_t* r,
+                        uint8_t rlen, bool doWrite, bool doRead, Faults& f, uint32_t bits,
+                        uint64_t timeoutNs);
   bool visible(const Device& d) const;
   void spend(uint64_t ns);
 

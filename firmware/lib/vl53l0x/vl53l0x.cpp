@@ -70,7 +70,10 @@ enum Slot : uint8_t {
 };
 
 const uint8_t kProgram[][3] CC_PROGMEM = {
-    // Stop continuous ranging (only when re-initialising a running sensor).
+    // Register page 0 and normal register access, whatever step an earlier attempt
+    // stopped at (60 steps run with page 1, 6 or 7 selected, some with 0x80 = 0x01).
+    {kW, 0xFF, 0x00}, {kW, 0x80, 0x00},
+    // --- kStopStart: stop continuous ranging (only when ranging may still be running).
     {kW, SYSRANGE_START, 0x01}, {kW, 0xFF, 0x01}, {kW, 0x00, 0x00}, {kW, 0x91, 0x00},
     {kW, 0x00, 0x01}, {kW, 0xFF, 0x00},
     // --- kInitStart: DataInit
@@ -141,7 +144,8 @@ const uint8_t kProgram[][3] CC_PROGMEM = {
     {kW, 0x00, 0x00}, {kWs, 0x91, kSlotStop}, {kW, 0x00, 0x01}, {kW, 0xFF, 0x00},
     {kW, 0x80, 0x00}, {kW, SYSRANGE_START, 0x02}, {kCall, 0, kDone},
 };
-const uint8_t kInitStart = 6;
+const uint8_t kStopStart = 2;
+const uint8_t kInitStart = 8;
 const uint8_t kProgramLength = (uint8_t)(sizeof(kProgram) / sizeof(kProgram[0]));
 
 }  // namespace
@@ -181,9 +185,11 @@ uint32_t Vl53l0x::usToMclks(uint32_t us, uint8_t vcselPclks) {
 // ---- plumbing ---------------------------------------------------------------------------
 
 void Vl53l0x::begin() {
-  // Re-initialising a sensor that is still ranging: stop it first (SYSRANGE_START = 0x01
-  // while in back-to-back mode stops the measurements).
-  pc_ = ranging() ? 0 : kInitStart;
+  // Every (re)start selects register page 0 first. Re-initialising a sensor that is
+  // ranging stops it next (SYSRANGE_START = 0x01 in back-to-back mode stops it; on an idle
+  // sensor it would start a single measurement, so that part is skipped otherwise).
+  if (ranging()) stopFirst_ = true;
+  pc_ = 0;
   state_ = State::Init;
   fresh_ = false;
   last_ = I2cStatus::NotReady;
@@ -245,6 +251,8 @@ I2cStatus Vl53l0x::runInit() {
   const uint32_t t0 = clock_.micros();
   do {
     if (pc_ >= kProgramLength) return I2cStatus::Other;  // kDone always ends it first
+    if (pc_ == kStopStart && !stopFirst_) pc_ = kInitStart;
+    if (pc_ == kInitStart) stopFirst_ = false;  // stopped (or nothing to stop)
     const uint8_t op = CC_PGM_BYTE(&kProgram[pc_][0]);
     const uint8_t reg = CC_PGM_BYTE(&kProgram[pc_][1]);
     const uint8_t arg = CC_PGM_BYTE(&kProgram[pc_][2]);

@@ -8,6 +8,8 @@
 // 400 kHz, < 1.3 ms at 100 kHz) and never waits.
 // Waits for the device (SPAD info ready, calibration done, range ready) are polled with
 // deadlines; a missed deadline counts as a timeout and restarts the init after retryUs.
+// Every (re)start, after a fault at any step or by the re-init command, first selects
+// register page 0 (0xFF = 0x00, 0x80 = 0x00); re-initialising a ranging sensor then stops it.
 // A missing sensor therefore costs one address-NACKed transaction per retry interval.
 #pragma once
 #include <stdint.h>
@@ -126,6 +128,7 @@ class Vl53l0x {
   uint8_t spadMap_[6] = {};
   uint16_t finalTimeoutReg_ = 0;
   uint16_t pendingRange_ = 0;
+  bool stopFirst_ = false;   // the init starts by stopping back-to-back ranging
   bool softError_ = false;   // a bad sample: count it, keep ranging (no re-init)
   bool spadAperture_ = false;
   bool fresh_ = false;
