@@ -1,6 +1,7 @@
 // OutputApp on the emulated bus: LAN9252 register model (emu_esc) + PCA9685 (emu_i2c),
 // virtual clock. The test plays the EtherCAT master (10 ms cycle, heartbeat counter).
 #include <gtest/gtest.h>
+#include <cstdio>
 #include <string.h>
 
 #include <algorithm>
@@ -53,10 +54,15 @@ struct Rig {
     out.servo_boom = out.servo_claw = out.servo_telescope = v;
   }
 
+  uint64_t lastHbChangeNs = 0;  // when the master last moved the heartbeat
+
   void master() {
     if (masterSilent || !cc::timeReached(clock.micros(), nextMasterUs)) return;
     nextMasterUs = clock.micros() + kMasterCycleUs;
-    if (heartbeatRunning) ++out.heartbeat;
+    if (heartbeatRunning) {
+      ++out.heartbeat;
+      lastHbChangeNs = clock.nanos();
+    }
     escDev.masterWriteOutputs(&out, sizeof out);
   }
 
@@ -100,6 +106,25 @@ struct Rig {
     uint16_t n[6];
     for (uint8_t i = 0; i < 6; ++i) n[i] = kLimits[i][2];
     return pcaShows(n);
+  }
+  // What the servo pins show (the PCA9685 applies new values at its next PWM period).
+  bool pinsShow(const uint16_t* counts) const {
+    if (!pcaDev.outputRunning()) return false;
+    for (uint8_t i = 0; i < 6; ++i)
+      if (pcaDev.outputOnCount((uint8_t)(i + 1)) != 0 ||
+          pcaDev.outputOffCount((uint8_t)(i + 1)) != counts[i])
+        return false;
+    return true;
+  }
+  bool pinsNeutral() const {
+    uint16_t n[6];
+    for (uint8_t i = 0; i < 6; ++i) n[i] = kLimits[i][2];
+    return pinsShow(n);
+  }
+  uint64_t lastPinChangeNs() const {
+    uint64_t t = 0;
+    for (uint8_t i = 0; i < 6; ++i) t = std::max(t, pcaDev.outputChangedNs((uint8_t)(i + 1)));
+    return t;
   }
   bool pcaAll(uint16_t v) const {
     uint16_t c[6] = {v, v, v, v, v, v};
@@ -201,15 +226,16 @@ TEST_P(CommLoss, NeutralWithin100msAndRecovers) {
       break;
     case Loss::MasterSilent:
       // Cable pulled: no more frames at all. The ESC's own 100 ms SM watchdog runs; the
-      // frozen heartbeat (95 ms) trips first.
+      // frozen heartbeat (70 ms) trips first.
       r.escDev.setWatchdogTimeUs(100000);
       r.masterSilent = true;
       expectBit = CC_OUTPUT_SLAVE_TX_STATUS_HEARTBEAT_LOST_MASK;
       break;
   }
-  const uint32_t t = r.until([&] { return r.pcaNeutral(); }, 200000);
-  ASSERT_NE(~0u, t);
-  EXPECT_LE(t, 100000u);
+  const uint64_t lossNs = r.clock.nanos();
+  ASSERT_NE(~0u, r.until([&] { return r.pinsNeutral(); }, 200000));
+  EXPECT_TRUE(r.pcaNeutral());
+  EXPECT_LE(r.lastPinChangeNs() - lossNs, 100000000u);  // the pulse itself, not a register
   EXPECT_TRUE(r.app.forcedNeutral());
   if (GetParam() != Loss::EscLost && GetParam() != Loss::EscMisoStuckLow) {
     r.runUs(2000);
@@ -246,8 +272,31 @@ TEST(OutputApp, HeartbeatTimeoutIsNotPremature) {
   r.bringUp();
   r.heartbeatRunning = false;
   const uint32_t t = r.until([&] { return r.app.forcedNeutral(); }, 200000);
-  EXPECT_GE(t, 80000u);  // last change can be up to one master cycle before the freeze
+  // the last change can be up to one master cycle before the freeze
+  EXPECT_GE(t, OutputApp::defaultConfig().heartbeatTimeoutUs - kMasterCycleUs);
   EXPECT_LE(t, 100000u);
+}
+
+// The servo pulses are neutral within 100 ms of the master's last heartbeat change, at
+// the pin: detection after heartbeatTimeoutUs, the PCA9685 write, then up to one PWM
+// period until the chip applies it. Freezes spread over one PWM period cover every phase.
+TEST(OutputApp, HeartbeatFreezeNeutralAtThePinWithin100ms) {
+  uint64_t worstNs = 0, periodNs = 0;
+  for (uint32_t k = 0; k < 12; ++k) {
+    Rig r;
+    r.bringUp();
+    r.runUs(k * (uint32_t)(r.pcaDev.periodNs() / 12000u) + 500u * k);
+    r.heartbeatRunning = false;
+    ASSERT_NE(~0u, r.until([&] { return r.pinsNeutral(); }, 300000)) << k;
+    const uint64_t latency = r.lastPinChangeNs() - r.lastHbChangeNs;
+    worstNs = std::max(worstNs, latency);
+    periodNs = r.pcaDev.periodNs();
+    EXPECT_LE(latency, 100000000u) << "phase " << k;
+  }
+  std::printf("[ figure ] heartbeat freeze -> neutral pulse at the pin: worst %.1f ms "
+              "(timeout %u ms, PWM period %.1f ms)\n", worstNs / 1e6,
+              (unsigned)(OutputApp::defaultConfig().heartbeatTimeoutUs / 1000u),
+              periodNs / 1e6);
 }
 
 // ---- clamps ---------------------------------------------------------------------------------

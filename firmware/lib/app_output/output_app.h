@@ -34,10 +34,11 @@ class OutputApp {
   };
   static Config defaultConfig() {
     Config c;
-    // Spec: neutral once the heartbeat has not changed for 100 ms. Detecting at 95 ms
-    // leaves 5 ms for the iteration and the PCA9685 write, so the valves really are
-    // neutral by 100 ms after the master's last heartbeat.
-    c.heartbeatTimeoutUs = 95000;
+    // Spec: the servo pulses are neutral within 100 ms of the master's last heartbeat
+    // change. The PCA9685 applies new LEDn values only at its next PWM period (up to
+    // 21.6 ms at 50 Hz: prescale 131 on the 25 MHz nominal oscillator), and detection
+    // plus the write take up to one loop iteration (~2 ms): 70 + 2 + 21.6 < 100 ms.
+    c.heartbeatTimeoutUs = 70000;
     c.refreshUs = 100000;
     return c;
   }

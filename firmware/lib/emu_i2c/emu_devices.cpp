@@ -317,11 +317,45 @@ void EmuPca9685::powerOnReset() {
   regs_[0xFE] = 0x1E;  // PRE_SCALE: 200 Hz at 25 MHz
   ptr_ = 0;
   oscReadyNs_ = 0;
+  running_ = false;
+  for (uint8_t ch = 0; ch < 16; ++ch) {  // no pulses
+    shownOn_[ch] = 0;
+    shownOff_[ch] = 0x1000;
+    changedNs_[ch] = nowNs_;
+  }
 }
 
 void EmuPca9685::onStart(bool read, uint64_t nowNs) {
   (void)read;
+  advance(nowNs);  // the pins as they were up to this transaction
   nowNs_ = nowNs;
+}
+
+uint64_t EmuPca9685::periodNs() const {
+  return (uint64_t)(regs_[0xFE] + 1u) * 4096u * 1000000000ull / oscHz_;
+}
+
+void EmuPca9685::advance(uint64_t nowNs) {
+  if (regs_[0x00] & 0x10) {  // asleep: oscillator off, no PWM periods
+    running_ = false;
+    return;
+  }
+  if (!running_) {
+    running_ = true;
+    nextPeriodNs_ = oscReadyNs_;  // the first period starts once the oscillator is up
+  }
+  const uint64_t period = periodNs();
+  while (nextPeriodNs_ <= nowNs) {
+    for (uint8_t ch = 0; ch < 16; ++ch) {
+      const uint16_t on = onCount(ch), off = offCount(ch);
+      if (on != shownOn_[ch] || off != shownOff_[ch]) {
+        shownOn_[ch] = on;
+        shownOff_[ch] = off;
+        changedNs_[ch] = nextPeriodNs_;
+      }
+    }
+    nextPeriodNs_ += period;
+  }
 }
 
 uint16_t EmuPca9685::onCount(uint8_t ch) const {

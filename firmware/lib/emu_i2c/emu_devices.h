@@ -166,8 +166,14 @@ class EmuMpu9250 : public RegisterDevice {
 };
 
 // ---- PCA9685 -----------------------------------------------------------------------------
+// Registers plus the output pins: the PWM runs from 500 us after wake with a period of
+// (PRE_SCALE + 1) * 4096 oscillator clocks, and the pins take new LEDn_ON/OFF values only
+// at the start of the next period (the datasheet updates the outputs at the end of the
+// LOW cycle), so a write shows at the pin up to one period (~20 ms at 50 Hz) later.
+// Register writes count from their transaction's START.
 class EmuPca9685 : public RegisterDevice {
  public:
+  static const uint32_t kNominalOscHz = 25000000u;  // internal oscillator (datasheet)
   explicit EmuPca9685(uint8_t address = 0x40) : RegisterDevice(address) { powerOnReset(); }
   // The chip lost power / saw a reset: registers back at power-on values.
   void simulateReset() { powerOnReset(); }
@@ -180,8 +186,17 @@ class EmuPca9685 : public RegisterDevice {
   uint32_t earlyWrites() const { return earlyWrites_; }
   uint32_t prescaleWritesIgnored() const { return prescaleIgnored_; }
 
+  // The output pins (call the bus's tickDevices() / idle() first to bring them up to date).
+  void setOscillatorHz(uint32_t hz) { oscHz_ = hz; }
+  uint64_t periodNs() const;
+  bool outputRunning() const { return running_; }  // awake and the oscillator is up
+  uint16_t outputOnCount(uint8_t ch) const { return shownOn_[ch]; }
+  uint16_t outputOffCount(uint8_t ch) const { return shownOff_[ch]; }
+  uint64_t outputChangedNs(uint8_t ch) const { return changedNs_[ch]; }  // virtual time
+
   void powerOnReset() override;
   void onStart(bool read, uint64_t nowNs) override;
+  void tick(uint64_t nowNs) override { advance(nowNs); }
 
  protected:
   bool writeReg(uint8_t reg, uint8_t value) override;
@@ -190,11 +205,19 @@ class EmuPca9685 : public RegisterDevice {
   uint8_t nextAfterRead(uint8_t reg) override;
 
  private:
+  void advance(uint64_t nowNs);  // latch the registers at every period start up to nowNs
+
   uint8_t regs_[256];
   uint64_t nowNs_ = 0;
   uint64_t oscReadyNs_ = 0;
   uint32_t earlyWrites_ = 0;
   uint32_t prescaleIgnored_ = 0;
+  uint32_t oscHz_ = kNominalOscHz;
+  bool running_ = false;
+  uint64_t nextPeriodNs_ = 0;
+  uint16_t shownOn_[16];
+  uint16_t shownOff_[16];
+  uint64_t changedNs_[16];
 };
 
 }  // namespace emu
