@@ -269,7 +269,8 @@ def test_input_slave_encoders_and_imu_through_the_mux(mega_runs):
     assert tx1["encoder3_rad"] > 0                 # 4000 -> 100 went forward through 0
     assert (tx1["enc1_ok"], tx1["enc2_ok"], tx1["enc3_ok"], tx1["imu_ok"], tx1["tof_ok"]) == \
         (1, 1, 1, 1, 0), tx1
-    assert tx1["sample_counter"] > tx0["sample_counter"] + 500, (tx0, tx1)
+    # >= 200 sets/s over the 1600 ms between the two runs (real 400 kHz byte timing)
+    assert tx1["sample_counter"] > tx0["sample_counter"] + 320, (tx0, tx1)
     assert tx1["enc1_errors"] == 0 and tx1["enc3_errors"] == 0, tx1
     assert tx1["enc2_errors"] > 0, tx1            # the outage was counted ...
 
@@ -391,3 +392,29 @@ def test_raw_simavr_twi_breaks_the_polled_master(sim):
     assert [e.fields["state"] for e in raw.events if e.fields["src"] == "pca"][:1] == ["fail"]
     assert fixed.report["i2c_models"]["pca9685"]["prescale"] == PRESCALE
     assert not [e for e in fixed.events if e.fields["src"] == "pca"]
+
+
+def test_twi_bytes_take_the_time_twbr_sets(sim):
+    """Real byte timing: at TWBR 12 (400 kHz at 16 MHz) one SCL period is 40 cycles, a byte
+    9 periods (22.5 us); simavr alone clocks every byte in 9 us. The same boot (PCA9685
+    init, then channel writes) spends ~2.5x the bus time per transaction with real timing."""
+    real = sim.run("output_slave", SIM_MS, "none", extra=("--i2c", "pca9685"))
+    fast = sim.run("output_slave", SIM_MS, "none", extra=("--i2c", "pca9685", "--twi-timing",
+                                                         "simavr"))
+    assert real.report["i2c"]["timing"] == "real" and fast.report["i2c"]["timing"] == "simavr"
+    assert real.report["i2c"]["scl_cycles"] == 40, real.report["i2c"]
+    assert real.report["i2c"]["bytes_timed"] > 100, real.report["i2c"]
+    assert fast.report["i2c"]["bytes_timed"] == 0, fast.report["i2c"]
+
+    # the 400 kHz floor: 9 SCL periods of 2.5 us per address / data byte (START, STOP extra)
+    def floor_us(run):
+        i2c, pca = run.report["i2c"], run.report["i2c_models"]["pca9685"]
+        byte_count = pca["wbytes"] + pca["rbytes"] + i2c["starts"]
+        return 9 * 2.5 * byte_count / i2c["transactions"]
+
+    r_us, f_us = real.report["i2c"]["transaction_us"], fast.report["i2c"]["transaction_us"]
+    print(f"[figure] simavr TWI timing, output_slave + PCA9685: {r_us:.1f} us START..STOP per "
+          f"transaction with real 400 kHz timing (bus floor {floor_us(real):.1f} us), "
+          f"{f_us:.1f} us with simavr's 9 us bytes")
+    assert floor_us(real) <= r_us < 1.5 * floor_us(real), (r_us, real.report["i2c"])
+    assert f_us < floor_us(fast), (f_us, fast.report["i2c"])

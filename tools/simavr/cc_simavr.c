@@ -35,10 +35,14 @@
  * - TWI: simavr 1.6 reports SLA+W with data-phase codes (NACK 0x30, ACK 0x28) and never
  *   clears TWINT when the program writes 1 to it (a polled master sees a stale flag); the
  *   harness rewrites the codes to 0x20 / 0x18 and clears TWINT as the silicon does
- *   (--raw-twi keeps simavr's behaviour). simavr clocks a TWI bit in 1 us whatever TWBR
- *   says (9 us per byte; 22.5 us at 400 kHz). CC_SIMAVR_TWI_TRACE=1 traces the bus.
+ *   (--raw-twi keeps simavr's behaviour). Bus timing (--twi-timing real, default): TWINT
+ *   rises after the time TWBR / TWPS set, 9 SCL periods per address or data byte (incl.
+ *   ACK), 1 per START and STOP (simavr alone: 9 us per byte whatever TWBR says;
+ *   --twi-timing simavr keeps that). CC_SIMAVR_TWI_TRACE=1 traces the bus.
  * - Watchdog: every reset of the core (PC back at the reset vector) is counted and its
  *   time reported; a simavr "crash" (old watchdog behaviour) ends the run.
+ *   --boot none|optiboot|optiboot44|stk500v2 reproduces what that bootloader hands over
+ *   at each reset (MCUSR, r2, its version word at the end of flash; see boot_handover).
  * - Loop rate: every executed WDR instruction is counted per address; the address
  *   executed most often is the main-loop wdt_reset(), the intervals between its
  *   executions are the loop iteration times (min / p50 / p99 / max / mean).
@@ -57,6 +61,8 @@
  *   pca=reset|off|on PCA9685 power cycle (every register to its power-on value) / absent
  *   imu=AX,AY,AZ,GX,GY,GZ  MPU9250 raw readings; imu=off|on
  *   tof=MM|off|on    VL53L0X distance in mm / absent / back
+ *   scl=low|ok|stretch:US  SCL held low by a slave / released / every byte stretched by US
+ *   wdreset          reset the core as the watchdog does (MCUSR = WDRF), then --boot's hand-over
  */
 #define _GNU_SOURCE
 #include <ctype.h>
@@ -573,6 +579,9 @@ static uint8_t dev_read(i2c_dev_t* d) {
 /* ------------------------------------------------------------------ I2C master hook */
 
 static uint32_t g_twi_starts;
+/* START (with its address) .. STOP of each transaction: the bus time the master saw */
+static int g_twi_in_txn;
+static uint64_t g_twi_txn_start, g_twi_txn_cycles, g_twi_txns;
 static uint32_t g_twi_addr_count[128];
 static uint32_t g_twi_addr_acked[128];
 static int g_twi_after_sla;   /* SLA+W sent, its status not seen yet: 1 NACKed, 2 ACKed */
@@ -592,6 +601,8 @@ static void twi_out_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
             m.u.twi.addr, m.u.twi.data);
   /* the master announces SLA+R/W with a START message carrying the address byte */
   if ((msg & TWI_COND_START) && m.u.twi.addr) {
+    if (!g_twi_in_txn) g_twi_txn_start = g_avr->cycle;
+    g_twi_in_txn = 1;
     ++g_twi_starts;
     const uint8_t a7 = (uint8_t)((m.u.twi.addr >> 1) & 0x7F);
     ++g_twi_addr_count[a7];
@@ -607,6 +618,11 @@ static void twi_out_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
     return;
   }
   if (msg & TWI_COND_STOP) {
+    if (g_twi_in_txn) {
+      g_twi_txn_cycles += g_avr->cycle - g_twi_txn_start;
+      ++g_twi_txns;
+    }
+    g_twi_in_txn = 0;
     g_twi_after_sla = 0;
     if (g_i2c_models) i2c_end();
     return;
@@ -654,14 +670,90 @@ static void twi_status_hook(struct avr_irq_t* irq, uint32_t value, void* param) 
    On the silicon writing TWINT = 1 clears the flag and starts the next bus operation;
    this write hook (called after simavr's own TWCR handler) does that. */
 #define TWCR_ADDR 0xBC
+#define TWBR_ADDR 0xB8
+#define TWCR_TWSTA 0x20
+#define TWCR_TWSTO 0x10
+#define TWCR_TWEN 0x04
 static uint64_t g_twint_cleared;
+
+/* Bus timing of the TWI. simavr 1.6 raises TWINT a fixed time after each TWCR write
+   (START at once, an address or data byte after 9 us) whatever TWBR / TWPS say, ~2.5x
+   faster than a 400 kHz bus. With --twi-timing real (default) the harness moves simavr's
+   pending TWINT/status timer to the silicon's time: one SCL period is
+   16 + 2 * TWBR * 4^TWPS CPU cycles; START / repeated START take 1 period, an address or
+   data byte 9 (8 bits + ACK), and after a STOP TWSTO stays set for 1 period (the drivers
+   wait for it). Clock stretching adds --at MS:scl=stretch:US to every byte;
+   scl=low holds SCL low (no TWINT ever: the master's timeout, and SCL reads low on the
+   pin for the bus clear); scl=ok ends both. --twi-timing simavr keeps simavr's timing. */
+static avr_twi_t* g_twi;
+static int g_twi_real = 1;
+static uint64_t g_twi_mine_when;  /* 'when' of the timer the harness registered last */
+static uint64_t g_twi_retimed, g_twi_bytes_timed, g_twi_stops_timed;
+static uint64_t g_twi_stretch_cycles;
+static int g_scl_low;
+static avr_irq_t* g_scl_pin;  /* SCL as an ioport input (Mega PD0, Uno PC5) */
+
+static uint32_t twi_scl_cycles(avr_t* avr) {
+  const uint8_t twps = avr->data[TWSR_ADDR] & 0x03;
+  return 16u + 2u * (uint32_t)avr->data[TWBR_ADDR] * (1u << (2u * twps));
+}
+
+static avr_cycle_count_t twi_stop_done(struct avr_t* avr, avr_cycle_count_t when, void* param) {
+  (void)when;
+  (void)param;
+  avr->data[TWCR_ADDR] &= (uint8_t)~TWCR_TWSTO;
+  return 0;
+}
+
+static void twi_retime(avr_t* avr, uint8_t v) {
+  avr_cycle_timer_slot_p t = avr->cycle_timers.timer;
+  while (t && t->param != g_twi) t = t->next;
+  const uint32_t period = twi_scl_cycles(avr);
+  if (t && t->when != g_twi_mine_when) { /* registered by this very write */
+    avr_cycle_timer_t fn = t->timer;
+    avr_cycle_timer_cancel(avr, fn, g_twi);
+    ++g_twi_retimed;
+    if (!g_scl_low) {
+      uint64_t d = period;
+      if (!(v & TWCR_TWSTA)) {
+        d = 9u * (uint64_t)period + g_twi_stretch_cycles;
+        ++g_twi_bytes_timed;
+      }
+      avr_cycle_timer_register(avr, d, fn, g_twi);
+      g_twi_mine_when = avr->cycle + d;
+    }
+  }
+  if ((v & TWCR_TWSTO) && (v & TWCR_TWEN)) { /* simavr ends the STOP at once */
+    avr->data[TWCR_ADDR] |= TWCR_TWSTO;
+    avr_cycle_timer_cancel(avr, twi_stop_done, 0);
+    avr_cycle_timer_register(avr, period, twi_stop_done, 0);
+    ++g_twi_stops_timed;
+  }
+}
+
 static void twcr_write_hook(struct avr_t* avr, avr_io_addr_t addr, uint8_t v, void* param) {
   (void)addr;
   (void)param;
-  if ((v & 0x80) && (avr->data[TWCR_ADDR] & 0x80)) {
+  if (g_twi_fix && (v & 0x80) && (avr->data[TWCR_ADDR] & 0x80)) {
     avr->data[TWCR_ADDR] &= (uint8_t)~0x80;
     ++g_twint_cleared;
   }
+  if (g_twi_real && g_twi) twi_retime(avr, v);
+}
+
+/* scl=low|ok|stretch:US */
+static void scl_action(const char* v) {
+  if (!strcmp(v, "low")) {
+    g_scl_low = 1;
+  } else if (!strcmp(v, "ok")) {
+    g_scl_low = 0;
+    g_twi_stretch_cycles = 0;
+  } else if (!strncmp(v, "stretch:", 8)) {
+    g_twi_stretch_cycles = parse_num(v + 8, "scl stretch us") * g_freq / 1000000u;
+  } else {
+    die("scl=low|ok|stretch:US, not '%s'", v);
+  }
+  if (g_scl_pin) avr_raise_irq(g_scl_pin, g_scl_low ? 0 : 1);
 }
 
 static void i2c_enable(const char* list) {
@@ -728,6 +820,10 @@ static int i2c_action(const char* key, size_t klen, const char* v) {
     else if (!strcmp(v, "off")) g_pca.d.present = 0;
     else if (!strcmp(v, "on")) g_pca.d.present = 1;
     else die("pca=reset|off|on, not '%s'", v);
+    return 1;
+  }
+  if (klen == 3 && !strncmp(key, "scl", 3)) {
+    scl_action(v);
     return 1;
   }
   if (klen == 3 && !strncmp(key, "tof", 3)) {
@@ -1116,6 +1212,46 @@ static void cs_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
   }
 }
 
+#define MAX_RESETS 64
+static uint64_t g_reset_cycle[MAX_RESETS];
+static uint32_t g_resets;
+
+/* Bootloader hand-over (--boot): what the board's bootloader leaves for the application
+   at every reset, applied when the core is back at the reset vector.
+     none        no bootloader (ISP-flashed): MCUSR as the reset set it,
+     optiboot    Optiboot >= 4.6 (8.0 here): version word 0x0800 at the end of flash, the
+                 reset flags in r2, MCUSR cleared,
+     optiboot44  stock Uno Optiboot 4.4 (arduino-core-avr 1.8.7): version word 0x0404,
+                 MCUSR cleared, r2 not set (it keeps what the application left: a WDRF
+                 pattern here, so a firmware that trusted it would be caught),
+     stk500v2    stock Mega bootloader: MCUSR cleared, r2 not set (same pattern), the last
+                 flash word erased.
+   The power-on at cycle 0 sets PORF first. --at MS:wdreset resets the core as the
+   watchdog does (MCUSR = WDRF). */
+enum { BOOT_NONE = 0, BOOT_OPTIBOOT, BOOT_OPTIBOOT44, BOOT_STK500V2 };
+static int g_boot = BOOT_NONE;
+static uint32_t g_boot_handovers;
+#define MCUSR_ADDR 0x54
+#define MCUSR_WDRF 0x08
+
+static void boot_handover(void) {
+  if (g_boot == BOOT_NONE) return;
+  ++g_boot_handovers;
+  const uint8_t flags = g_avr->data[MCUSR_ADDR];
+  g_avr->data[MCUSR_ADDR] = 0;
+  g_avr->data[2] = g_boot == BOOT_OPTIBOOT ? flags : MCUSR_WDRF;
+}
+
+static void boot_install(void) {
+  if (g_boot == BOOT_NONE) return;
+  const uint32_t last = g_avr->flashend; /* version word: minor at -1, major at last */
+  if (g_boot == BOOT_OPTIBOOT) g_avr->flash[last - 1] = 0x00, g_avr->flash[last] = 0x08;
+  if (g_boot == BOOT_OPTIBOOT44) g_avr->flash[last - 1] = 0x04, g_avr->flash[last] = 0x04;
+  if (g_boot == BOOT_STK500V2) g_avr->flash[last - 1] = 0xFF, g_avr->flash[last] = 0xFF;
+  g_avr->data[MCUSR_ADDR] = 0x01; /* PORF */
+  boot_handover();
+}
+
 /* ------------------------------------------------------------------ timed actions */
 
 typedef struct {
@@ -1153,6 +1289,14 @@ static void queue_uart(const char* text) {
 }
 
 static void run_action(const char* act) {
+  if (!strcmp(act, "wdreset")) {
+    avr_reset(g_avr);
+    g_avr->data[MCUSR_ADDR] = MCUSR_WDRF;
+    if (g_resets < MAX_RESETS) g_reset_cycle[g_resets] = g_avr->cycle;
+    ++g_resets;
+    boot_handover();
+    return;
+  }
   const char* eq = strchr(act, '=');
   if (!eq) die("bad action '%s'", act);
   size_t klen = (size_t)(eq - act);
@@ -1193,6 +1337,7 @@ static void run_action(const char* act) {
     g_lan.present = strcmp(v, "off") != 0;
   } else if (klen == 4 && !strncmp(act, "uart", 4)) {
     queue_uart(v);
+
   } else {
     die("unknown action '%s'", act);
   }
@@ -1268,9 +1413,6 @@ static int u64_cmp(const void* a, const void* b) {
   return x < y ? -1 : x > y;
 }
 
-#define MAX_RESETS 64
-static uint64_t g_reset_cycle[MAX_RESETS];
-static uint32_t g_resets;
 static uint32_t g_wd_log_msgs;
 
 static void logger(avr_t* avr, const int level, const char* fmt, va_list ap) {
@@ -1364,6 +1506,7 @@ static void usage(void) {
           "                 [--ready-us N] [--cs PORT:PIN] [--uart FILE] [--uart-times FILE]\n"
           "                 [--report FILE]\n"
           "                 [--at MS:ACTION]... [--slow-spi] [--spi-cycles N] [--raw-twi]\n"
+          "                 [--twi-timing real|simavr] [--boot none|optiboot|optiboot44|stk500v2]\n"
           "                 [--i2c pca9685,tca9548a,as5600,mpu9250,vl53l0x]\n"
           "                 [--wall-limit S] [-v] firmware.elf\n"
           "see the header of tools/simavr/cc_simavr.c for the actions\n");
@@ -1404,6 +1547,20 @@ int main(int argc, char** argv) {
     else if (!strcmp(a, "-v")) ++verbose;
     else if (!strcmp(a, "--slow-spi")) g_fast_spi = 0;
     else if (!strcmp(a, "--raw-twi")) g_twi_fix = 0;
+    else if (!strcmp(a, "--twi-timing")) {
+      const char* m = NEXT();
+      if (!strcmp(m, "real")) g_twi_real = 1;
+      else if (!strcmp(m, "simavr")) g_twi_real = 0;
+      else die("--twi-timing real|simavr, not '%s'", m);
+    }
+    else if (!strcmp(a, "--boot")) {
+      const char* m = NEXT();
+      if (!strcmp(m, "none")) g_boot = BOOT_NONE;
+      else if (!strcmp(m, "optiboot")) g_boot = BOOT_OPTIBOOT;
+      else if (!strcmp(m, "optiboot44")) g_boot = BOOT_OPTIBOOT44;
+      else if (!strcmp(m, "stk500v2")) g_boot = BOOT_STK500V2;
+      else die("--boot none|optiboot|optiboot44|stk500v2, not '%s'", m);
+    }
     else if (!strcmp(a, "--i2c")) i2c_list = NEXT();
     else if (!strcmp(a, "--spi-cycles")) g_spi_cycles = (uint32_t)parse_num(NEXT(), "--spi-cycles");
     else if (!strcmp(a, "--esc")) {
@@ -1481,7 +1638,15 @@ int main(int argc, char** argv) {
   if (!g_twi_in) g_twi_in = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_INPUT);
   if (g_twi_in) g_twi_in->flags &= (uint8_t)~IRQ_FLAG_FILTERED;
   else if (g_i2c_models) die("no TWI input IRQ on %s", mcu);
-  if (g_twi_fix) avr_register_io_write(g_avr, TWCR_ADDR, twcr_write_hook, 0);
+  for (avr_io_t* io = g_avr->io_port; io; io = io->next)
+    if (io->kind && !strcmp(io->kind, "twi")) g_twi = (avr_twi_t*)io;
+  if (g_twi_real && !g_twi) die("no TWI on %s", mcu);
+  if (g_twi_fix || g_twi_real) avr_register_io_write(g_avr, TWCR_ADDR, twcr_write_hook, 0);
+  /* SCL: Mega D21 = PD0, Uno A5 = PC5 */
+  if (!strcmp(mcu, "atmega2560") || !strcmp(mcu, "atmega1280"))
+    g_scl_pin = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 0);
+  else
+    g_scl_pin = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ('C'), 5);
   avr_irq_t* twi_st = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_STATUS);
   if (!twi_st) twi_st = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_STATUS);
   if (twi_st) {
@@ -1521,6 +1686,7 @@ int main(int argc, char** argv) {
     if (g_fast_spi) avr_register_io_write(g_avr, SPDR_ADDR, spdr_write_hook, 0);
   }
 
+  boot_install();
   const uint64_t end = (uint64_t)(ms * (double)g_freq / 1000.0);
   const double t0 = now_wall();
   const char* stop = "time";
@@ -1542,6 +1708,7 @@ int main(int argc, char** argv) {
     if (g_avr->pc == 0 && g_avr->cycle > 0) {
       if (g_resets < MAX_RESETS) g_reset_cycle[g_resets] = g_avr->cycle;
       ++g_resets;
+      boot_handover();
     }
     while (g_ev_pos < g_ev_len && g_avr->cycle >= g_ev[g_ev_pos].cycle)
       run_action(g_ev[g_ev_pos++].action);
@@ -1570,7 +1737,8 @@ int main(int argc, char** argv) {
   fprintf(report, "  \"resets\": %u, \"reset_ms\": [", g_resets);
   for (uint32_t i = 0; i < g_resets && i < MAX_RESETS; ++i)
     fprintf(report, "%s%.3f", i ? ", " : "", cyc_ms(g_reset_cycle[i]));
-  fprintf(report, "], \"watchdog_fired_msgs\": %u,\n", g_wd_log_msgs);
+  fprintf(report, "], \"watchdog_fired_msgs\": %u, \"boot_handovers\": %u,\n", g_wd_log_msgs,
+          g_boot_handovers);
   fprintf(report, "  \"uart_bytes\": %llu,\n", (unsigned long long)g_uart_bytes);
 
   int hot = -1;
@@ -1639,7 +1807,13 @@ int main(int argc, char** argv) {
       first = 0;
     }
   fprintf(report, "}, \"sla_nack_fixed\": %u, \"sla_ack_fixed\": %u, \"twint_cleared\": %llu,"
-                  " \"twsr\": {", g_twi_fixed, g_twi_sla_ack_fixed, (unsigned long long)g_twint_cleared);
+                  " \"timing\": \"%s\", \"scl_cycles\": %u, \"retimed\": %llu, \"bytes_timed\": %llu,"
+                  " \"stops_timed\": %llu, \"transactions\": %llu, \"transaction_us\": %.2f,"
+                  " \"twsr\": {",
+          g_twi_fixed, g_twi_sla_ack_fixed, (unsigned long long)g_twint_cleared,
+          g_twi_real ? "real" : "simavr", twi_scl_cycles(g_avr), (unsigned long long)g_twi_retimed,
+          (unsigned long long)g_twi_bytes_timed, (unsigned long long)g_twi_stops_timed,
+          (unsigned long long)g_twi_txns, g_twi_txns ? cyc_us(g_twi_txn_cycles) / (double)g_twi_txns : 0.0);
   first = 1;
   for (int a = 0; a < 256; ++a)
     if (g_twi_status[a]) {

@@ -79,10 +79,14 @@ class EepromStore : public NvStore {
   }
 };
 
-// MCUSR as it was at reset (watchdog / brown-out / external / power-on), captured in
-// .init3 before the core runs, where the watchdog is also switched off so a watchdog
-// reset cannot turn into a reset loop while setup() runs.
+// Reset flags (MCUSR bits: watchdog / brown-out / external / power-on) as the bootloader
+// hands them over: MCUSR captured in .init3 (intact without a bootloader), OR r2 captured
+// in .init0 when the bootloader is an Optiboot >= 4.6 (it clears MCUSR and passes the
+// flags in r2). The stock Uno Optiboot 4.4 and the Mega's stk500v2 clear MCUSR and pass
+// nothing, so behind them a watchdog reset cannot be told from any other: resetCause()
+// is then 0 (docs/firmware-apps.md, "Watchdog reset cause").
 uint8_t resetCause();
+bool bootloaderPassesResetCause();  // last flash word = Optiboot version >= 4.6
 
 }  // namespace cc
 
