@@ -2,25 +2,26 @@
 // TCA9548A, VL53L0X, MPU9250. Thin glue only: construct the adapters, arm the watchdog,
 // call InputApp::poll().
 #include <Arduino.h>
-#include <Wire.h>
 #include <avr/wdt.h>
 
 #include "arduino_glue.h"
+#include "avr_twi_bus.h"
 #include "cranecat_pdo.h"
 #include "diag_channel.h"
 #include "input_app.h"
 #include "lan9252.h"
 #include "tilt_filter.h"
-#include "two_wire_bus.h"
 
 namespace {
 
 cc::ArduinoClock g_clock;
 cc::ArduinoSpi g_spi(9);  // EasyCAT chip select
 cc::UartSerialPort g_port;  // USART0 = USB serial (diag)
-// 400 kHz; a 600 us Wire timeout is above the longest transaction (14-byte IMU burst,
-// ~390 us) and keeps a hung transaction inside the 2 ms loop budget.
-cc::TwoWireBus g_wire(Wire, SDA, SCL, 400000UL, 600UL);
+// Polled TWI master at 400 kHz (no Wire library). The 450 us timeout bounds every single
+// wait (START, one address / data byte, STOP), not a whole transaction: 20x a 22.5 us
+// byte and more than the whole 390 us IMU burst, so a slave may stretch each byte by up
+// to ~400 us; a hung bus costs one 450 us wait plus the bus clear, inside the 2 ms loop.
+cc::AvrTwiBus g_wire(SDA, SCL, 400000UL, 450UL);
 cc::Lan9252 g_esc(g_spi, g_clock);
 cc::EepromStore g_eeprom;
 

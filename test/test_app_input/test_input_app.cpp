@@ -63,7 +63,7 @@ uint16_t errorsOf(const cc_input_slave_tx_t& t, int s) {
 
 struct Rig {
   emu::VirtualClock clock{1000};
-  emu::EmuBus bus{clock, 400000u, 600u};
+  emu::EmuBus bus{clock, 400000u, 450u};  // the input slave's AvrTwiBus timeout
   emu::EmuTca9548a mux;
   emu::EmuAs5600 enc[3];
   emu::EmuVl53l0x tof;

@@ -20,9 +20,9 @@ const uint64_t kMaxCallNs = 2000000;     // no single driver call may exceed 2 m
 const uint64_t kMaxLoopNs = 2000000;     // ... nor a whole sensor loop iteration
 const uint32_t kRecoveryUs = 100000;     // back within 100 ms after a fault clears
 const uint32_t kCycleUs = 1000;          // the test loop's period (1 kHz sensor cycle)
-// Wire timeout on the input slave's bus: 1.5x its longest transaction (the 390 us MPU9250
-// burst), so one hung transaction plus a normal sensor cycle still fits in 2 ms.
-const uint32_t kInputWireTimeoutUs = 600;
+// Bus timeout on the input slave (AvrTwiBus: one bound per wait, START / byte / STOP):
+// a hung transaction costs one such wait, so a hang plus a normal sensor cycle fits 2 ms.
+const uint32_t kInputWireTimeoutUs = 450;
 
 // Records the virtual duration of every call made through it.
 class CallTimer {

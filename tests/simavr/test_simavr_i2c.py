@@ -5,8 +5,8 @@ Mega a TCA9548A at 0x70 with three AS5600 at 0x36 behind channels 1..3 plus an M
 0x68. The VL53L0X (0x29) is absent in the main Mega run (the input slave must flag it and
 carry on) and modelled in one run of its own.
 
-The Uno's AvrTwiBus (polled register-level master) had never talked to a device that
-acknowledges before these tests; the Mega's TwoWireBus (Wire, interrupt driven) neither.
+Both boards drive the TWI with AvrTwiBus (polled register-level master); the harness
+clocks every byte at the rate TWBR sets (400 kHz).
 Figures are printed as `[figure] ...` lines (run with -s).
 """
 from __future__ import annotations
@@ -308,8 +308,7 @@ def test_input_slave_i2c_rate_figure(mega_runs):
           f"{rep['i2c_models']['rbytes']} bytes read; STA i2c_us {sta['i2c_us']} "
           f"({sta['i2c_pct']}%), worst_us {sta['worst_us']}; iterations > 2 ms: "
           f"{loop['over_2ms']}, p99 {loop['interval_us']['p99']:.0f} us, max "
-          f"{loop['interval_us']['max']:.0f} us (simavr 1.6 TWI: 9 us per byte, the 400 kHz "
-          f"bus takes 22.5)")
+          f"{loop['interval_us']['max']:.0f} us (real 400 kHz byte timing)")
     assert loop["rate_hz"] > 200 and per_it > 1
 
 

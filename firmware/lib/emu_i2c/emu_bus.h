@@ -4,7 +4,8 @@
 // START(1) + 9 bits per byte incl. the address byte(s) + 1 for a repeated START + STOP(1).
 // E.g. an AS5600 2-byte register read at 400 kHz:
 //   S + [addr+W, reg] + Sr + [addr+R, 2 data] + P = 1 + 18 + 1 + 27 + 1 = 48 bits = 120 us.
-// A transaction that times out costs the configured Wire timeout.
+// A transaction that times out costs the configured timeout once (AvrTwiBus bounds each
+// single wait and ends the transaction at the first one that runs out).
 //
 // Topology: devices attach upstream or behind a TCA9548A channel; downstream devices are
 // only visible while that channel is enabled (and the switch itself is powered).

@@ -1,15 +1,15 @@
-// cc::I2cBus straight on the AVR TWI registers: polled master, no interrupt, no
-// Wire library. Same contract as TwoWireBus (status mapping, timeout with TWI reset,
-// bus clear), ~2 KB less flash: the output slave (Uno) uses it, where Wire's
-// interrupt-driven buffers and slave mode were the largest unused part of the image.
+// cc::I2cBus straight on the AVR TWI registers: polled master, no interrupt, no Wire
+// library (both boards). Wire's timeout in arduino-core-avr 1.8.7 applies per phase (a
+// write-then-read can wait twice) and its twi_stop() busy-waits inside the ISR; here
+// every wait is one bounded poll in the caller's loop iteration.
 // AVR-only: on the host this header declares nothing.
 //
-// - Every wait for TWINT (one START, address or data byte) is bounded by timeoutUs;
-//   a timeout resets the TWI block (like Wire's setWireTimeout(us, true)).
+// - Every wait for TWINT (one START, address or data byte) and for the end of the STOP
+//   is bounded by timeoutUs; a timeout resets the TWI block and ends the transaction.
 // - Status: address NACK -> AddrNack, data NACK -> DataNack, arbitration lost / bus
 //   error -> Other, timeout -> Timeout; > 32 bytes -> TooLong (as Wire's buffer).
-// - clearBus(): TWI off, release SDA, clock SCL up to 9 times until SDA is high, STOP,
-//   re-begin. Bounded (~0.15 ms).
+// - clearBus(): TWI off, release SDA, clock SCL up to 9 times until SDA is high (each
+//   clock waits for a stretching slave, bounded), STOP, re-begin (i2c_lines::recover).
 #pragma once
 
 #if defined(ARDUINO)
