@@ -181,8 +181,8 @@ def test_pca9685_reset_is_detected_and_reinitialised(pca_run):
 
 
 def test_avr_twi_bus_cost_figure(pca_run):
-    """I2C share of the Uno's loop with a chip that answers (simavr 1.6 clocks a TWI bit
-    at 1 us whatever TWBR says, i.e. ~2.5x faster than the 400 kHz bus)."""
+    """I2C share of the Uno's loop with a chip that answers (real 400 kHz byte timing),
+    and its worst iteration across OP entry, a PCA9685 reset and OP -> SAFEOP: < 2 ms."""
     rep = pca_run.report
     loop = rep["loop"]
     sta = [s for s in pca_run.stas if s.ms < T_PCA_RESET][-1].fields
@@ -191,7 +191,26 @@ def test_avr_twi_bus_cost_figure(pca_run):
           f"({rep['i2c_models']['wbytes']} bytes written, {rep['i2c_models']['rbytes']} read), "
           f"loop {loop['rate_hz']:.0f} Hz, STA i2c_us {sta['i2c_us']} per iteration "
           f"({sta['i2c_pct']}%), max iteration {loop['interval_us']['max']:.0f} us")
-    assert loop["interval_us"]["max"] < 10_000
+    assert loop["interval_us"]["max"] < 2000, loop
+
+
+def test_output_slave_iterations_within_2ms_across_state_changes(sim):
+    """Every supervision change in one run: OP with a live heartbeat, heartbeat frozen and
+    back, SM watchdog expired and back, OP -> SAFEOP -> OP, a PCA9685 reset. Each change
+    writes six neutral / commanded counts and reports EVT / ESC lines; no iteration may
+    exceed the 2 ms budget."""
+    hb = f"hb=0x{OUT_ADDR:04X}:10"
+    at = PCA_SCENARIO[:4] + ("1000:hb=off", f"1300:{hb}", "1600:wd=0", "1800:wd=1",
+                             "2100:al=0x04", "2400:al=0x08", "2700:pca=reset")
+    run = sim.run("output_slave", SIM_MS, "lan9252", at=at, extra=("--i2c", "pca9685"))
+    loop = run.report["loop"]
+    ev = [(e.ms, e.fields["src"], e.fields["state"]) for e in run.events]
+    assert ("heartbeat" in {s for _m, s, _st in ev}) and ("watchdog" in {s for _m, s, _st in ev}), ev
+    print(f"[figure] simavr output_slave, state changes (heartbeat, watchdog, SAFEOP, PCA "
+          f"reset): iteration p50 {loop['interval_us']['p50']:.0f} us, p99 "
+          f"{loop['interval_us']['p99']:.0f} us, max {loop['interval_us']['max']:.0f} us "
+          f"(long iterations end at {loop['long_end_ms']} ms)")
+    assert loop["interval_us"]["max"] < 2000, (loop["interval_us"], loop["long_end_ms"])
 
 
 # ----------------------------------------------------------------------------- input slave

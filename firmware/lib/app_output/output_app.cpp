@@ -59,7 +59,8 @@ void OutputApp::begin() {
   const uint32_t now = clock_.micros();
   lastWriteUs_ = now;
   lastHbChangeUs_ = now;
-  report(now, kBitForced | kBitNotOp | kBitHeartbeat);
+  fillTx(kBitForced | kBitNotOp | kBitHeartbeat);
+  if (diag_) reportDiag(now, kBitForced | kBitNotOp | kBitHeartbeat);
 }
 
 // Comm supervision; returns the status bits it decided (without pca/clamped).
@@ -109,7 +110,7 @@ void OutputApp::drivePca(uint32_t now, bool changed) {
 
 // applied_* are the counts sent to the PCA9685 (after clamp / forced neutral); while
 // pca_fault is set they are what the slave is trying to apply, not confirmed output.
-void OutputApp::report(uint32_t now, uint16_t status) {
+void OutputApp::fillTx(uint16_t status) {
   tx_.heartbeat_echo = rx_.heartbeat;
   tx_.applied_slew = target_[0];
   tx_.applied_jib = target_[1];
@@ -120,12 +121,20 @@ void OutputApp::report(uint32_t now, uint16_t status) {
   tx_.status = status;
   tx_.pca_errors = pca_.errors();
   tx_.pca_reinits = pca_.reinits();
+}
 
-  if (!diag_) return;
+// Diagnostics for the status just decided. At most one EVT line per call, and none while
+// a VAL line is being built (an EVT would complete it at once, ~0.75 ms): a change whose
+// turn has not come stays in lastStatus_ / pcaReported_ and is reported by a later call.
+void OutputApp::reportDiag(uint32_t now, uint16_t status) {
   const uint32_t ms = now / 1000u;
   const EscSnapshot& s = esc_.snapshot();
   diag_->esc(ms, (uint8_t)s.alStatus, s.alStatusCode, s.watchdogOk);
-  if (statusKnown_) {
+  if (!statusKnown_) {
+    lastStatus_ = status;
+    statusKnown_ = true;
+  } else if (!diag_->valuesInProgress() || ++eventDefers_ > kMaxEventDefers) {
+    eventDefers_ = 0;
     const uint16_t diff = (uint16_t)(status ^ lastStatus_);
     // PCA9685: pca_fault while it is still initialising without any error is not a
     // failure. So a chip that works from boot reports nothing, one missing from boot a
@@ -135,16 +144,16 @@ void OutputApp::report(uint32_t now, uint16_t status) {
       pcaReported_ = pcaBad;
       diag_->event(ms, diag::Source::Pca, pcaBad ? diag::State::Fail : diag::State::Ok,
                    pca_.lastStatus(), pca_.reinits());
-    }
-    if (diff & kBitWatchdog)
+    } else if (diff & kBitWatchdog) {
+      lastStatus_ = (uint16_t)(lastStatus_ ^ kBitWatchdog);
       diag_->event(ms, diag::Source::Watchdog,
                    (status & kBitWatchdog) ? diag::State::Fail : diag::State::Ok);
-    if (diff & kBitHeartbeat)
+    } else if (diff & kBitHeartbeat) {
+      lastStatus_ = (uint16_t)(lastStatus_ ^ kBitHeartbeat);
       diag_->event(ms, diag::Source::Heartbeat,
                    (status & kBitHeartbeat) ? diag::State::Fail : diag::State::Ok);
+    }
   }
-  lastStatus_ = status;
-  statusKnown_ = true;
   if (!valStarted_) valStarted_ = ms >= kValHoldOffMs;  // ms since boot; latched
   if (valStarted_) diag_->publish(ms, tx_);
 }
@@ -181,8 +190,16 @@ void OutputApp::poll() {
   const uint32_t i2cUs = clock_.micros() - p0;  // PCA9685 upkeep + writes: the I2C bus time
   if (!pcaInSync_) status |= kBitPca;
 
-  report(now, status);
-  if (diag_) diag_->poll(now / 1000u);
+  fillTx(status);
+  // Diag only in an iteration that is still short (the ESC exchange and a PCA9685 burst
+  // take up to ~1 ms at 400 kHz), never skipped more than kMaxDiagSkips times in a row.
+  if (diag_ && ((uint32_t)(clock_.micros() - t0) < kDiagStartUs || diagSkipped_ >= kMaxDiagSkips)) {
+    diagSkipped_ = 0;
+    reportDiag(now, status);
+    diag_->poll(now / 1000u);
+  } else if (diag_) {
+    ++diagSkipped_;
+  }
 
   const uint32_t t1 = clock_.micros();
   lastIterUs_ = t1 - t0;

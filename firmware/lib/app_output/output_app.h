@@ -9,7 +9,8 @@
 //   3. per-channel clamp to the YAML limits from cranecat_pdo.h (0 = neutral),
 //   4. PCA9685 upkeep (init / reset detection / retry) and a burst write of the six
 //      counts when they changed, after a re-init, or every refreshUs,
-//   5. status word, counters and diagnostics.
+//   5. status word and counters every iteration; diagnostics (at most one EVT line, ESC
+//      line, VAL chunk) only in an iteration that is still short.
 #pragma once
 #include <stdint.h>
 
@@ -66,7 +67,8 @@ class OutputApp {
  private:
   uint16_t supervise(uint32_t now);
   void drivePca(uint32_t now, bool changed);
-  void report(uint32_t now, uint16_t status);
+  void fillTx(uint16_t status);
+  void reportDiag(uint32_t now, uint16_t status);
 
   Esc& esc_;
   Pca9685& pca_;
@@ -97,6 +99,14 @@ class OutputApp {
   // the boot lines (11.5 B/ms at 115200 baud) have left.
   static const uint32_t kValHoldOffMs = 100;
   bool valStarted_ = false;
+  // Diag work (EVT / ESC / VAL chunk, up to ~0.5 ms on the Uno) runs in an iteration that
+  // has used less than kDiagStartUs so far, or after kMaxDiagSkips skips in a row; events
+  // wait while a VAL line is in progress, at most kMaxEventDefers diag calls.
+  static const uint32_t kDiagStartUs = 700;
+  static const uint8_t kMaxDiagSkips = 3;
+  static const uint8_t kMaxEventDefers = 16;
+  uint8_t diagSkipped_ = 0;
+  uint8_t eventDefers_ = 0;
 };
 
 }  // namespace cc
