@@ -17,6 +17,7 @@
 #include "emu_bus.h"
 #include "emu_devices.h"
 #include "emu_esc.h"
+#include "i2c_async.h"
 #include "input_app.h"
 #include "lan9252.h"
 #include "nv_store.h"
@@ -61,9 +62,14 @@ uint16_t errorsOf(const cc_input_slave_tx_t& t, int s) {
   }
 }
 
+// The whole suite runs twice (main()): synchronous transactions, then with the sample set
+// as background transfer lists (cc::ImmediateI2cAsync on the same emulated bus).
+bool g_async = false;
+
 struct Rig {
   emu::VirtualClock clock{1000};
   emu::EmuBus bus{clock, 400000u, 450u};  // the input slave's AvrTwiBus timeout
+  cc::ImmediateI2cAsync async{bus};
   emu::EmuTca9548a mux;
   emu::EmuAs5600 enc[3];
   emu::EmuVl53l0x tof;
@@ -98,6 +104,7 @@ struct Rig {
   void boot() {
     if (app) app->~InputApp();
     app = new (appStore) InputApp(bus, esc, nv, clock, diag);
+    if (g_async) app->setAsync(&async);
     app->begin();
   }
 
@@ -181,6 +188,7 @@ TEST(InputApp, EncodersTrackMotionAcrossTheWrap) {
     r.enc[0].setRaw(raw);
     r.runUs(3000);
   }
+  r.runUs(3000);  // the last step through the pipeline (list, filter, PDO)
   EXPECT_NEAR(4000 * kRadPerCount, r.seen().encoder1_rad, 1e-4);
   EXPECT_NEAR(0.0f, r.seen().encoder2_rad, 1e-6);
 }
@@ -203,7 +211,8 @@ TEST(InputApp, EncodersAndImuEveryCycleAtAbout1kHz) {
   EXPECT_NEAR((double)cycles, (double)samples, 2.0);
 }
 
-// One sensor transaction group per loop iteration: enc1, enc2, enc3, IMU, (ToF when due).
+// Synchronous: one sensor transaction group per loop iteration: enc1, enc2, enc3, IMU,
+// (ToF when due). Background lists: the whole set in one iteration.
 TEST(InputApp, OneSensorPerIteration) {
   Rig r;
   r.settle();
@@ -220,11 +229,14 @@ TEST(InputApp, OneSensorPerIteration) {
         ++touched;
         ++sensorIterations[s];
       }
-    ASSERT_LE(touched, 1) << "iteration " << i;
+    if (!g_async) {
+      ASSERT_LE(touched, 1) << "iteration " << i;
+    }
   }
   // every encoder and the IMU once per set, the ToF polled every few sets
-  EXPECT_NEAR(sensorIterations[kEnc1], sensorIterations[kImu], 1.0);
-  EXPECT_NEAR(sensorIterations[kEnc3], sensorIterations[kImu], 1.0);
+  const double tol = g_async ? 0.05 * sensorIterations[kImu] : 1.0;
+  EXPECT_NEAR(sensorIterations[kEnc1], sensorIterations[kImu], tol);
+  EXPECT_NEAR(sensorIterations[kEnc3], sensorIterations[kImu], tol);
   EXPECT_GT(sensorIterations[kTof], 50u);
   EXPECT_LT(sensorIterations[kTof], sensorIterations[kImu]);
 }
@@ -654,5 +666,9 @@ TEST(InputApp, EverySensorMissingFromBootReportsEachOnce) {
 // offline stand-in and CMake, gtest_main's is then simply not linked.
 int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
+  const int sync = RUN_ALL_TESTS();
+  std::printf("[figure] --- the same suite with the sample set as background lists ---\n");
+  g_async = true;
+  const int async = RUN_ALL_TESTS();
+  return sync != 0 ? sync : async;
 }

@@ -681,8 +681,8 @@ static uint64_t g_twint_cleared;
    faster than a 400 kHz bus. With --twi-timing real (default) the harness moves simavr's
    pending TWINT/status timer to the silicon's time: one SCL period is
    16 + 2 * TWBR * 4^TWPS CPU cycles; START / repeated START take 1 period, an address or
-   data byte 9 (8 bits + ACK), and after a STOP TWSTO stays set for 1 period (the drivers
-   wait for it). Clock stretching adds --at MS:scl=stretch:US to every byte;
+   data byte 9 (8 bits + ACK), STOP + START together 2, and after a STOP TWSTO stays set
+   for 1 period (the drivers wait for it). Clock stretching adds --at MS:scl=stretch:US to every byte;
    scl=low holds SCL low (no TWINT ever: the master's timeout, and SCL reads low on the
    pin for the bus clear); scl=ok ends both. --twi-timing simavr keeps simavr's timing. */
 static avr_twi_t* g_twi;
@@ -714,7 +714,7 @@ static void twi_retime(avr_t* avr, uint8_t v) {
     avr_cycle_timer_cancel(avr, fn, g_twi);
     ++g_twi_retimed;
     if (!g_scl_low) {
-      uint64_t d = period;
+      uint64_t d = (v & TWCR_TWSTO) ? 2u * (uint64_t)period : period; /* STOP + START */
       if (!(v & TWCR_TWSTA)) {
         d = 9u * (uint64_t)period + g_twi_stretch_cycles;
         ++g_twi_bytes_timed;

@@ -11,7 +11,7 @@ namespace {
 
 const float kRadToDeg = 57.2957795131f;
 const float kRadPerCount = 6.28318530718f / 4096.0f;
-const uint8_t kMaxDiagSkips = 3;
+const uint8_t kMaxDiagSkips = 8;
 const uint8_t kMaxEventDefers = 32;
 // health .. command_result: what changes between sets (faults, command acks)
 const uint8_t kStatusOffset = CC_INPUT_SLAVE_TX_OFFSET_HEALTH;
@@ -54,6 +54,7 @@ InputApp::InputApp(I2cBus& bus, Esc& esc, NvStore& nv, const Clock& clock,
   enc_[0] = &enc1_;
   enc_[1] = &enc2_;
   enc_[2] = &enc3_;
+  for (uint8_t i = 0; i < kEncoders; ++i) listEnc_[i] = 0xFF;
   memset(&tx_, 0, sizeof tx_);
   memset(&rx_, 0, sizeof rx_);
   memset(sentStatus_, 0, sizeof sentStatus_);
@@ -193,6 +194,136 @@ void InputApp::runStep(uint8_t step, uint32_t now) {
   }
 }
 
+namespace {
+const uint8_t kRegAccelXoutH = 0x3B;  // MPU9250 burst start
+bool hangs(I2cStatus s) {
+  return s == I2cStatus::Timeout || s == I2cStatus::Other || s == I2cStatus::BusStuck;
+}
+}  // namespace
+
+// Synchronous steps before the next list: the ToF when due (poll while ranging, every
+// pass while it initialises), and one encoder or the IMU if it needs more than its plain
+// read (round robin, so one that keeps needing it cannot starve the others). Bounded:
+// a ToF step stays under ~0.65 ms, the other under ~0.3 ms. True if either ran.
+bool InputApp::slowStep(uint32_t now) {
+  bool ran = false;
+  if (tof_.state() == Vl53l0x::State::Init || (uint32_t)(now - lastTofPollUs_) >= cfg_.tofPollUs) {
+    runStep(kStepTof, now);
+    ran = true;
+  }
+  // Encoders plan their read in startList(); a backing-off one needs update() here to
+  // retry at its time (it returns at once until then).
+  for (uint8_t k = 0; k < kEncoders + 1; ++k) {
+    const uint8_t c = (uint8_t)((slowNext_ + k) % (kEncoders + 1));
+    const bool need = c < kEncoders ? listEnc_[c] == 0xFF : !imu_.burstDue();
+    if (!need) continue;
+    slowNext_ = (uint8_t)((c + 1) % (kEncoders + 1));
+    runStep(c < kEncoders ? c : (uint8_t)kStepImu, clock_.micros());
+    return true;
+  }
+  return ran;
+}
+
+void InputApp::startList() {
+  listLen_ = 0;
+  for (uint8_t i = 0; i < kEncoders; ++i) {
+    listEnc_[i] = 0xFF;
+    uint8_t len = 0;
+    if (!enc_[i]->planRead(&encReg_[i], &len)) continue;
+    listEnc_[i] = listLen_;
+    muxMask_[i] = (uint8_t)(1u << enc_[i]->channel());
+    I2cXfer& sel = list_[listLen_++];
+    sel.addr = mux_.address();
+    sel.w = &muxMask_[i];
+    sel.wlen = 1;
+    sel.r = 0;
+    sel.rlen = 0;
+    I2cXfer& rd = list_[listLen_++];
+    rd.addr = As5600::kAddress;
+    const bool pointer = encReg_[i] != As5600::kNoPointerWrite;
+    rd.w = pointer ? &encReg_[i] : 0;
+    rd.wlen = pointer ? 1 : 0;
+    rd.r = encBuf_[i];
+    rd.rlen = len;
+  }
+  listImu_ = 0xFF;
+  if (imu_.burstDue()) {
+    static const uint8_t kReg = kRegAccelXoutH;
+    listImu_ = listLen_;
+    I2cXfer& b = list_[listLen_++];
+    b.addr = Mpu9250::kDefaultAddress;
+    b.w = &kReg;
+    b.wlen = 1;
+    b.r = imuBuf_;
+    b.rlen = 14;
+  }
+  for (uint8_t i = 0; i < listLen_; ++i) list_[i].status = I2cStatus::NotReady;
+  listRunning_ = listLen_ != 0 && async_->startList(list_, listLen_);
+}
+
+// The list has run: every result to its driver, as the synchronous steps would.
+void InputApp::finishList() {
+  bool hung = false;
+  for (uint8_t i = 0; i < listLen_; ++i) hung = hung || hangs(list_[i].status);
+  for (uint8_t i = 0; i < kEncoders; ++i) {
+    const uint8_t k = listEnc_[i];
+    if (k == 0xFF) continue;
+    if (ok(enc_[i]->finishPlannedRead(list_[k].status, list_[k + 1].status, encBuf_[i]))) {
+      freshThisSet_ = true;
+      if (!offsetSet_[i]) {
+        offset_[i] = enc_[i]->accumulated();
+        offsetSet_[i] = true;
+      }
+    }
+  }
+  if (listImu_ != 0xFF && ok(imu_.finishBurst(list_[listImu_].status, imuBuf_)) &&
+      imu_.fresh()) {
+    freshThisSet_ = true;
+    imuPending_ = true;  // filtered once the next list runs
+  }
+  if (hung) bus_.clearBus();  // as RecoveringI2cBus does after a hung transaction
+}
+
+// Sensors with background lists: finish the list that has run, one synchronous step if a
+// sensor needs one, the next list at once; the CPU work follows while it runs. The set's
+// own CPU work (tilt filter, PDO values) is not done in an iteration that exchanged with
+// the ESC (exchanged): it waits for the next one, so no iteration carries both.
+void InputApp::pollSensorsAsync(uint32_t now, bool exchanged) {
+  bool completed = false;
+  if (setReady_ && !exchanged) {
+    completeSet(now);
+    completed = true;
+  }
+  if (listRunning_ && async_->busy()) return;
+  if (setReady_) return;  // one set's CPU work per iteration: this list waits a little
+  const bool done = listRunning_;
+  listRunning_ = false;
+  if (done) {
+    finishList();
+    setReady_ = true;
+  }
+  // A synchronous step before the next list (a ToF range read here joins this set).
+  const uint32_t s0 = clock_.micros();
+  const bool slow = slowStep(s0);
+  busUsThisIter_ = clock_.micros() - s0;
+  if (!bus_.stuck()) startList();  // a stuck bus: the synchronous steps retry the clear
+  if (setReady_ && !exchanged && !completed) completeSet(now);
+  // With nothing to list (every sensor down or coming up), a set is complete after each
+  // synchronous step, so the PDO still moves.
+  if (!done && !listRunning_ && slow && !setReady_) setDone(clock_.micros());
+}
+
+// The filter for the set's IMU sample (the bus already moves the next list), then the
+// set's PDO values.
+void InputApp::completeSet(uint32_t now) {
+  setReady_ = false;
+  if (imuPending_) {
+    imuPending_ = false;
+    imuSample(now);
+  }
+  setDone(clock_.micros());
+}
+
 // Encoders 1..3 and the IMU have each had their step: publish the set.
 void InputApp::setDone(uint32_t now) {
   if (freshThisSet_) ++samples_;  // stalls when every sensor is down: data is stale
@@ -310,6 +441,7 @@ void InputApp::reportChanges(uint32_t ms, uint16_t h) {
 
 void InputApp::poll() {
   const uint32_t t0 = clock_.micros();
+  bool exchanged = false;
   // Publish what the previous iteration produced, only when there is something new (or
   // the gap is getting long: commands, ESC status, PDI bring-up).
   if (publishPending_ || (uint32_t)(t0 - lastPublishUs_) >= cfg_.maxPublishGapUs) {
@@ -320,36 +452,55 @@ void InputApp::poll() {
     memcpy(sentStatus_, reinterpret_cast<const uint8_t*>(&tx_) + kStatusOffset, kStatusLen);
     publishPending_ = false;
     lastPublishUs_ = t0;
+    exchanged = true;
   }
 
   handleCommand(clock_.micros());
 
-  // One sensor step.
-  const uint32_t s0 = clock_.micros();
-  const uint8_t step = nextStep_;
-  runStep(step, s0);
-  const uint32_t s1 = clock_.micros();
-  busUsThisIter_ = s1 - s0;
-  if (step == kStepImu) {
-    setDone(s1);
-    nextStep_ = (tof_.state() == Vl53l0x::State::Init ||
-                 (uint32_t)(s1 - lastTofPollUs_) >= cfg_.tofPollUs)
-                    ? (uint8_t)kStepTof
-                    : (uint8_t)kStepEnc1;
+  bool setFilled = false;
+  uint32_t s1;
+  if (async_) {
+    const uint32_t before = cycles_;
+    pollSensorsAsync(clock_.micros(), exchanged);
+    setFilled = cycles_ != before;
+    s1 = clock_.micros();
   } else {
-    nextStep_ = step == kStepTof ? (uint8_t)kStepEnc1 : (uint8_t)(step + 1u);
+    // One sensor step.
+    const uint32_t s0 = clock_.micros();
+    const uint8_t step = nextStep_;
+    runStep(step, s0);
+    s1 = clock_.micros();
+    busUsThisIter_ = s1 - s0;
+    setFilled = step == kStepImu;
+    if (step == kStepImu) {
+      setDone(s1);
+      nextStep_ = (tof_.state() == Vl53l0x::State::Init ||
+                   (uint32_t)(s1 - lastTofPollUs_) >= cfg_.tofPollUs)
+                      ? (uint8_t)kStepTof
+                      : (uint8_t)kStepEnc1;
+    } else {
+      nextStep_ = step == kStepTof ? (uint8_t)kStepEnc1 : (uint8_t)(step + 1u);
+    }
   }
   fillStatus();
-  if (step == kStepImu) tofFresh_ = false;  // tof_fresh = a new range in the set just filled
+  if (setFilled) tofFresh_ = false;  // tof_fresh = a new range in the set just filled
   publishPending_ =
-      step == kStepImu ||
+      setFilled ||
       memcmp(sentStatus_, reinterpret_cast<const uint8_t*>(&tx_) + kStatusOffset, kStatusLen) != 0;
 
   // Diagnostics (a VAL chunk or an STA line costs ~0.65 / ~0.83 ms of AVR CPU) only in
   // an iteration that has been short so far; a set has at most two long iterations (IMU
   // burst + filter, ESC exchange), so diag is never skipped more than kMaxDiagSkips times.
-  if (diag_ && ((uint32_t)(clock_.micros() - t0) < cfg_.diagStartUs ||
-                diagSkipped_ >= kMaxDiagSkips)) {
+  // With background lists, never in an iteration that completed a set (the filter), and
+  // even after kMaxDiagSkips skips only while the iteration is under 1.25 x diagStartUs
+  // (the TWI interrupt takes its share of every iteration while a list runs).
+  const uint32_t soFar = clock_.micros() - t0;
+  const bool diagNow =
+      async_ ? !setFilled && (soFar < cfg_.diagStartUs ||
+                              (diagSkipped_ >= kMaxDiagSkips &&
+                               soFar < cfg_.diagStartUs + cfg_.diagStartUs / 4u))
+             : (soFar < cfg_.diagStartUs || diagSkipped_ >= kMaxDiagSkips);
+  if (diag_ && diagNow) {
     diagSkipped_ = 0;
     const uint32_t ms = s1 / 1000u;
     // An EVT line completes a VAL line in progress first (up to ~2 ms): events wait
@@ -360,8 +511,11 @@ void InputApp::poll() {
     }
     const EscSnapshot& s = esc_.snapshot();
     diag_->esc(ms, (uint8_t)s.alStatus, s.alStatusCode, s.watchdogOk);
+    const bool valBefore = diag_->valuesInProgress();
     diag_->publish(ms, tx_);
-    diag_->poll(ms);
+    // A VAL line that just completed had its last chunk here: the STA / ESC lines it held
+    // back (diag poll) go in the next diag iteration, not on top of it.
+    if (!(async_ && valBefore && !diag_->valuesInProgress())) diag_->poll(ms);
   } else if (diag_) {
     ++diagSkipped_;
   }

@@ -2,9 +2,18 @@
 // TCA9548A (channels 1..3), a VL53L0X time-of-flight sensor and an MPU9250 IMU on the
 // upstream I2C bus.
 //
-// Plain C++ on interfaces (I2cBus, Esc, NvStore, Clock, optional diag channel), so the
-// same code runs on the Mega and in the native tests. poll() is one cooperative,
-// never-blocking loop iteration that does at most ONE sensor transaction group:
+// Plain C++ on interfaces (I2cBus, Esc, NvStore, Clock, optional diag channel and
+// I2cAsync), so the same code runs on the Mega and in the native tests.
+//
+// With an I2cAsync (the Mega): the sample set is one background transfer list
+// (3 x [mux select + 2-byte angle read], 14-byte IMU burst). When it has run, poll()
+// hands the results to the drivers, does at most one synchronous step for a sensor that
+// needs more than its plain read (ToF poll when due, AS5600 STATUS / pointer anchoring,
+// IMU init / health check / back-off), starts the next list at once, and then does the
+// CPU work (filter, ESC exchange, diag) while the bus moves that list's bytes.
+//
+// Without one, poll() is one cooperative, never-blocking loop iteration that does at
+// most ONE sensor transaction group:
 //   step 0..2  encoder 1..3 (mux select + angle, STATUS every few reads),
 //   step 3     IMU 14-byte burst + complementary filter (dt = time between IMU samples);
 //              this completes a sample set,
@@ -29,6 +38,7 @@
 #include "clock.h"
 #include "cranecat_pdo.h"
 #include "esc.h"
+#include "i2c_async.h"
 #include "mpu9250.h"
 #include "nv_store.h"
 #include "recovering_i2c_bus.h"
@@ -69,6 +79,11 @@ class InputApp {
 
   void begin();
   void poll();
+  // Background transfer lists (optional; async must drive the same bus as `bus`). With
+  // one, poll() keeps the bus busy with the whole sample set (3 x [mux select + angle],
+  // IMU burst) as one list and does the CPU work while the bus moves the bytes; without
+  // one every transaction runs synchronously, one sensor step per iteration.
+  void setAsync(I2cAsync* async) { async_ = async; }
 
   const cc_input_slave_tx_t& tx() const { return tx_; }
   const As5600& encoder(uint8_t i) const { return *enc_[i]; }
@@ -89,6 +104,11 @@ class InputApp {
   void finishSave(uint32_t now);
   void reinitSensors();
   void runStep(uint8_t step, uint32_t now);
+  void pollSensorsAsync(uint32_t now, bool exchanged);
+  void completeSet(uint32_t now);
+  bool slowStep(uint32_t now);
+  void startList();
+  void finishList();
   void imuSample(uint32_t now);
   void setDone(uint32_t now);
   void fillValues();
@@ -142,6 +162,21 @@ class InputApp {
   uint32_t samples_ = 0;
   uint32_t cycles_ = 0;
   uint16_t cycleUs_ = 0;
+
+  // background sample set: list_ = [select, angle] x fast encoders + IMU burst
+  I2cAsync* async_ = 0;
+  I2cXfer list_[kEncoders * 2 + 1];
+  uint8_t listLen_ = 0;
+  bool listRunning_ = false;
+  uint8_t listEnc_[kEncoders];  // index of the encoder's select in list_, 0xFF = not in it
+  uint8_t listImu_ = 0xFF;
+  uint8_t muxMask_[kEncoders];
+  uint8_t encReg_[kEncoders];
+  uint8_t encBuf_[kEncoders][3];
+  bool imuPending_ = false;  // a burst sample waiting for the filter
+  bool setReady_ = false;    // a list has run; its set waits for completeSet()
+  uint8_t imuBuf_[14];
+  uint8_t slowNext_ = 0;  // round robin over the sensors that need a synchronous step
 
   uint32_t lastIterUs_ = 0;
   uint32_t worstIterUs_ = 0;

@@ -91,25 +91,78 @@ I2cStatus As5600::update() {
 
   uint8_t b[3];
   I2cStatus s;
-  uint16_t raw;
+  uint8_t kind;
   if (withStatus || !haveStatus_) {
+    kind = kReadStatus;
     uint8_t reg = kRegStatus;
     s = bus_.writeRead(kAddress, &reg, 1, b, 3);
     pointerAnchored_ = false;  // read started at STATUS, pointer moved on
-    if (s != I2cStatus::Ok) return fail(s);
+  } else if (pointerAnchored_) {
+    kind = kReadPlain;
+    s = bus_.read(kAddress, b, 2);
+  } else {
+    kind = kReadAnchor;
+    uint8_t reg = kRegRawAngle;
+    s = bus_.writeRead(kAddress, &reg, 1, b, 2);
+  }
+  if (s != I2cStatus::Ok) return fail(s);
+  return afterRead(kind, b);
+}
+
+bool As5600::planRead(uint8_t* reg, uint8_t* len) {
+  planned_ = kReadNone;
+  if (backingOff_) {
+    if (!timeReached(clock_.micros(), retryAtUs_)) return false;
+    backingOff_ = false;
+  }
+  if (mux_ && !mux_->canSelect()) return false;
+  const bool withStatus = cfg_.statusInterval != 0 &&
+                          (uint8_t)(updates_ + cfg_.statusPhase) % cfg_.statusInterval == 0;
+  if (withStatus || !haveStatus_) {
+    planned_ = kReadStatus;
+    *reg = kRegStatus;
+    *len = 3;
+  } else if (pointerAnchored_) {
+    planned_ = kReadPlain;
+    *reg = kNoPointerWrite;
+    *len = 2;
+  } else {
+    planned_ = kReadAnchor;
+    *reg = kRegRawAngle;
+    *len = 2;
+  }
+  return true;
+}
+
+I2cStatus As5600::finishPlannedRead(I2cStatus selectStatus, I2cStatus readStatus,
+                                    const uint8_t* b) {
+  const uint8_t kind = planned_;
+  planned_ = kReadNone;
+  if (kind == kReadNone || backingOff_) return I2cStatus::NotReady;  // failed meanwhile
+  // not run (the list ended at an earlier hung transaction): no update happened
+  if (selectStatus == I2cStatus::NotReady || readStatus == I2cStatus::NotReady)
+    return I2cStatus::NotReady;
+  ++updates_;
+  if (cfg_.statusInterval != 0 && updates_ >= cfg_.statusInterval) updates_ = 0;
+  if (mux_) {
+    mux_->noteSelect((uint8_t)(1u << channel_), selectStatus);
+    if (selectStatus != I2cStatus::Ok) return fail(selectStatus);
+  }
+  if (kind == kReadStatus) pointerAnchored_ = false;  // read started at STATUS
+  if (readStatus != I2cStatus::Ok) return fail(readStatus);
+  return afterRead(kind, b);
+}
+
+// What update() does with the bytes of its read (kind: STATUS + angle, plain, anchoring).
+I2cStatus As5600::afterRead(uint8_t kind, const uint8_t* b) {
+  uint16_t raw;
+  if (kind == kReadStatus) {
     status_ = b[0];
     magnet_ = magnetFromStatus(b[0]);
     haveStatus_ = true;
     raw = (uint16_t)((uint16_t)b[1] << 8 | b[2]);
-  } else if (pointerAnchored_) {
-    s = bus_.read(kAddress, b, 2);
-    if (s != I2cStatus::Ok) return fail(s);
-    raw = (uint16_t)((uint16_t)b[0] << 8 | b[1]);
   } else {
-    uint8_t reg = kRegRawAngle;
-    s = bus_.writeRead(kAddress, &reg, 1, b, 2);
-    if (s != I2cStatus::Ok) return fail(s);
-    pointerAnchored_ = true;
+    if (kind == kReadAnchor) pointerAnchored_ = true;
     raw = (uint16_t)((uint16_t)b[0] << 8 | b[1]);
   }
   if (magnet_ == Magnet::NotDetected) {

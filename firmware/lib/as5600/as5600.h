@@ -56,6 +56,16 @@ class As5600 {
   // Returns Ok on a good read, NotReady while backing off after a failure (value held),
   // or the failure status.
   I2cStatus update();
+  // Split phase (a background transfer list moves the bytes): planRead() gives the read
+  // the next update() makes after its mux select (*reg = the register written first, or
+  // kNoPointerWrite for the plain 2-byte read; *len bytes), false while backing off or
+  // while the mux is (update() then handles it). finishPlannedRead() is that update()
+  // with the select's and the read's status and the bytes read.
+  static const uint8_t kNoPointerWrite = 0xFF;
+  bool planRead(uint8_t* reg, uint8_t* len);
+  I2cStatus finishPlannedRead(I2cStatus selectStatus, I2cStatus readStatus, const uint8_t* b);
+  uint8_t channel() const { return channel_; }
+
   // AGC + MAGNITUDE (+ STATUS) in one burst; for diagnostics, not every cycle.
   I2cStatus readDiagnostics();
 
@@ -78,6 +88,9 @@ class As5600 {
  private:
   I2cStatus fail(I2cStatus s);
   I2cStatus accept(uint16_t raw);
+  I2cStatus afterRead(uint8_t kind, const uint8_t* b);
+  enum : uint8_t { kReadStatus, kReadPlain, kReadAnchor, kReadNone };
+  uint8_t planned_ = kReadNone;
   static int16_t wrapStep(uint16_t from, uint16_t to);
 
   I2cBus& bus_;

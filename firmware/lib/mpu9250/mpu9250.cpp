@@ -128,6 +128,10 @@ I2cStatus Mpu9250::readSample() {
   uint8_t b[14];
   I2cStatus s = bus_.readRegs(addr_, kRegAccelXoutH, b, 14);
   if (s != I2cStatus::Ok) return s;
+  return takeSample(b);
+}
+
+I2cStatus Mpu9250::takeSample(const uint8_t* b) {
   // A bus line stuck at 0 or 1 for the whole burst is not a measurement.
   bool all00 = true, allFF = true;
   for (uint8_t i = 0; i < 14; ++i) {
@@ -144,6 +148,17 @@ I2cStatus Mpu9250::readSample() {
   sample_.gz = (int16_t)((uint16_t)b[12] << 8 | b[13]);
   fresh_ = true;
   return I2cStatus::Ok;
+}
+
+I2cStatus Mpu9250::finishBurst(I2cStatus s, const uint8_t* b14) {
+  fresh_ = false;
+  // failed meanwhile, or not run (the list ended at an earlier hung transaction)
+  if (state_ != State::Ready || s == I2cStatus::NotReady) return I2cStatus::NotReady;
+  ++sinceCheck_;
+  if (s == I2cStatus::Ok) s = takeSample(b14);
+  if (s != I2cStatus::Ok) return fail(s);
+  last_ = s;
+  return s;
 }
 
 }  // namespace cc

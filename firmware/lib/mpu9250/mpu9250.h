@@ -61,6 +61,14 @@ class Mpu9250 {
   // configuration check. Ok = a new sample (when ready) or init progress; NotReady = no
   // sample this call (health check, backing off after a fault). Check fresh().
   I2cStatus update();
+  // Split phase (the burst moved by a background transfer list): burstDue() = the next
+  // update() would be exactly the 14-byte burst from kRegAccelXoutH; finishBurst() is
+  // that update() with the burst's status and bytes.
+  bool burstDue() const {
+    return state_ == State::Ready &&
+           (cfg_.healthInterval == 0 || sinceCheck_ + 1u < cfg_.healthInterval);
+  }
+  I2cStatus finishBurst(I2cStatus s, const uint8_t* b14);
 
   State state() const { return state_; }
   bool ready() const { return state_ == State::Ready; }
@@ -81,6 +89,7 @@ class Mpu9250 {
   I2cStatus configure();
   I2cStatus verify();
   I2cStatus readSample();
+  I2cStatus takeSample(const uint8_t* b14);
   I2cStatus checkHealth();
   void expected(uint8_t* regs5) const;  // SMPLRT_DIV..ACCEL_CONFIG2 as configured
 

@@ -19,6 +19,12 @@ I2cStatus Tca9548a::selectMask(uint8_t mask) {
     backingOff_ = false;
   }
   I2cStatus s = bus_.write(address_, &mask, 1);
+  noteSelect(mask, s);
+  return s;
+}
+
+void Tca9548a::noteSelect(uint8_t mask, I2cStatus s) {
+  backingOff_ = false;
   if (s == I2cStatus::Ok) {
     mask_ = mask;
     maskKnown_ = true;
@@ -29,7 +35,7 @@ I2cStatus Tca9548a::selectMask(uint8_t mask) {
       retryAtUs_ = clock_->micros() + retryUs_;
     }
   }
-  return note(s);
+  note(s);
 }
 
 I2cStatus Tca9548a::readMask(uint8_t* mask) {

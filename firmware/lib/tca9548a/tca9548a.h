@@ -26,6 +26,12 @@ class Tca9548a {
   I2cStatus select(uint8_t channel);
   I2cStatus selectMask(uint8_t mask);
   I2cStatus deselect() { return selectMask(0); }
+  // A select moved by a background transfer list: its outcome, as selectMask() notes it.
+  void noteSelect(uint8_t mask, I2cStatus s);
+  // Not backing off after a failed select (a select now would reach the bus).
+  bool canSelect() const {
+    return !backingOff_ || !clock_ || timeReached(clock_->micros(), retryAtUs_);
+  }
   // Reads the control register; BadData if it differs from what we last wrote.
   I2cStatus verify();
   I2cStatus readMask(uint8_t* mask);
