@@ -28,7 +28,7 @@ cc::AvrTwiBus g_wire(SDA, SCL, 400000UL, 450UL);
 #if defined(CC_INPUT_BACKGROUND_I2C)
 // The sample set as one transfer list from the TWI interrupt (same bus, same bound).
 // Build env input_slave_bg: ~1.8x the sets/s, but some iterations exceed the 2 ms budget
-// (docs/firmware-apps.md, "Sampling rate"), so the default image stays synchronous.
+// (docs/firmware-apps.md, "Figures"), so the default image stays synchronous.
 cc::AvrTwiAsync g_twiList(450UL);
 #endif
 cc::Lan9252 g_esc(g_spi, g_clock);

@@ -11,7 +11,8 @@ namespace {
 
 const float kRadToDeg = 57.2957795131f;
 const float kRadPerCount = 6.28318530718f / 4096.0f;
-const uint8_t kMaxDiagSkips = 8;
+const uint8_t kMaxDiagSkips = 3;       // synchronous steps
+const uint8_t kMaxDiagSkipsAsync = 8;  // background lists (every iteration is ~1 ms)
 const uint8_t kMaxEventDefers = 32;
 // health .. command_result: what changes between sets (faults, command acks)
 const uint8_t kStatusOffset = CC_INPUT_SLAVE_TX_OFFSET_HEALTH;
@@ -492,12 +493,12 @@ void InputApp::poll() {
   // an iteration that has been short so far; a set has at most two long iterations (IMU
   // burst + filter, ESC exchange), so diag is never skipped more than kMaxDiagSkips times.
   // With background lists, never in an iteration that completed a set (the filter), and
-  // even after kMaxDiagSkips skips only while the iteration is under 1.25 x diagStartUs
+  // even after kMaxDiagSkipsAsync skips only while the iteration is under 1.25 x diagStartUs
   // (the TWI interrupt takes its share of every iteration while a list runs).
   const uint32_t soFar = clock_.micros() - t0;
   const bool diagNow =
       async_ ? !setFilled && (soFar < cfg_.diagStartUs ||
-                              (diagSkipped_ >= kMaxDiagSkips &&
+                              (diagSkipped_ >= kMaxDiagSkipsAsync &&
                                soFar < cfg_.diagStartUs + cfg_.diagStartUs / 4u))
              : (soFar < cfg_.diagStartUs || diagSkipped_ >= kMaxDiagSkips);
   if (diag_ && diagNow) {

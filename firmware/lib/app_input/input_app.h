@@ -5,12 +5,14 @@
 // Plain C++ on interfaces (I2cBus, Esc, NvStore, Clock, optional diag channel and
 // I2cAsync), so the same code runs on the Mega and in the native tests.
 //
-// With an I2cAsync (the Mega): the sample set is one background transfer list
-// (3 x [mux select + 2-byte angle read], 14-byte IMU burst). When it has run, poll()
-// hands the results to the drivers, does at most one synchronous step for a sensor that
-// needs more than its plain read (ToF poll when due, AS5600 STATUS / pointer anchoring,
-// IMU init / health check / back-off), starts the next list at once, and then does the
-// CPU work (filter, ESC exchange, diag) while the bus moves that list's bytes.
+// With an I2cAsync (env input_slave_bg on the Mega): the sample set is one background list
+// (3 x [mux select + the AS5600's planned read: plain angle, STATUS + angle, or pointer
+// anchoring], 14-byte IMU burst). When it has run, poll() hands the results to the
+// drivers, does the synchronous steps a sensor needs beyond the list (ToF poll when due,
+// an AS5600 backing off, IMU init / health check / back-off), starts the next list at
+// once, and does the CPU work while the bus moves its bytes: the set's filter and PDO
+// values in one iteration, the ESC exchange in another, diag only in an iteration that
+// did not complete a set.
 //
 // Without one, poll() is one cooperative, never-blocking loop iteration that does at
 // most ONE sensor transaction group:
