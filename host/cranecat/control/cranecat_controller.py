@@ -28,7 +28,7 @@ from cranecat.kinematics.geometry import L1, L2, L3, L5
 from . import ik
 from .base import AUTO, IDLE, MANUAL, ControlOutput, select_mode
 from .config import ControlConfig
-from .frames import limit_to_box
+from .frames import Vec3, limit_to_box
 from .joint_velocity import joint_rates
 from .joystick import OperatorInput, Sticks, cartesian_velocity, normalise
 from .path import PathGenerator
@@ -38,6 +38,7 @@ from .valve_model import TELESCOPE_PER_M, DeadbandAdapter, GainEstimator, Invers
 HEALTH_REQUIRED = ("enc1_ok", "enc2_ok", "enc3_ok", "tof_ok", "imu_ok", "zero_valid")
 HEALTH_MASK = 0b111111          # the same bits in the raw health word (esi/slaves.yaml)
 KNUCKLE_MEMO_SIZE = 8192          # > the 4096 encoder steps of a full turn
+Joints = tuple[float, float, float, float]
 VALVE_CHANNEL = (0, 3, 1, 5)        # q1 slew -> ch 1, q2 boom -> ch 4, q3 jib -> ch 2, q4 -> ch 6
 
 
@@ -156,7 +157,7 @@ class CranecatController:
         self.mode = IDLE
         self.ref_f = (0.0, 0.0, 0.0)
         self.heave_on = False
-        self.q_ref = [0.0, 0.0, 0.0]
+        self.q_ref: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.q4_ref = 0.0
         self.integral = [0.0, 0.0, 0.0, 0.0]
         self.w_last = [0.0, 0.0, 0.0, 0.0]
@@ -196,6 +197,7 @@ class CranecatController:
             # One lost frame (a late reply on a loaded master) is not sensor loss: Auto holds
             # its last valve counts for at most ride_through_cycles, then the checks below idle.
             self._missed += 1
+            assert self._last_auto is not None     # _ride_through checked it
             return self._last_auto
         self._missed = 0
         sensors_ok = self.health.update(rec, now_s)
@@ -227,15 +229,16 @@ class CranecatController:
         return (self.mode == AUTO and self._missed < self.g.ride_through_cycles
                 and self._last_auto is not None and select_mode(op, True) == AUTO)
 
-    def _enter_auto(self, rec, op, q, pos) -> None:
+    def _enter_auto(self, rec: dict, op: OperatorInput, q: Joints, pos: Vec3) -> None:
         self.heave_on = op.heave
         theta, _ = self._tilt(rec)
         self.ref_f = crane_to_frame_xyz(*pos, theta)
-        self.q_ref = list(q[:3])
+        self.q_ref = (q[0], q[1], q[2])
         self.q4_ref = q[3]
         self.integral = [0.0] * 4
 
-    def _auto(self, rec, op, sticks, q, pos, now_s) -> ControlOutput:
+    def _auto(self, rec: dict, op: OperatorInput, sticks: Sticks, q: Joints, pos: Vec3,
+              now_s: float) -> ControlOutput:
         cfg, g, dt = self.config, self.g, self.dt
         workspace = cfg.workspace
         if op.heave != self.heave_on:
@@ -243,7 +246,7 @@ class CranecatController:
             ref_s = frame_to_crane_xyz(*self.ref_f, self._tilt(rec)[0])
             self.heave_on = op.heave
             self.ref_f = crane_to_frame_xyz(*ref_s, self._tilt(rec)[0])
-        theta, theta_rate = self._tilt(rec) if self.heave_on else (0.0, 0.0)   # = self._tilt(rec)
+        theta, theta_rate = self._tilt(rec)
         path_mode = op.path_mode
         path = self.path
         if path_mode:
@@ -285,10 +288,8 @@ class CranecatController:
         except IKError:
             ik_ok = False             # hold the last reachable joint reference
             ff = (0.0, 0.0, 0.0)
-        # Tuples built element by element: cheaper than (*a, b) on the hot path.
-        held = self.q_ref
-        q_ref = (held[0], held[1], held[2], q4_ref)
-        w = self._joint_loop(q, q_ref, (ff[0], ff[1], ff[2], q4_ref_dot))
+        q_ref = (self.q_ref[0], self.q_ref[1], self.q_ref[2], q4_ref)
+        w = self._joint_loop(q, q_ref, (*ff, q4_ref_dot))
         servo = cfg.servo
         rotator = self._rotator_neutral if sticks.right_x == 0.0 else rotator_pulse(sticks, servo)
         counts = [0, 0, rotator, 0, claw_pulse(op, servo), 0]
@@ -297,18 +298,14 @@ class CranecatController:
         extension = 0.0 if extension < 0.0 else 1.0 if extension > 1.0 else extension
         for (command_at, channel), w_j, q_j, ref_j in zip(self._valve_commands, w, q, q_ref):
             counts[channel] = command_at(w_j, extension, q_j, ref_j, dt)
-        # Positional, in field order (keyword arguments cost ~0.6 us per cycle here):
-        # counts, mode, q, pos, pos_ref, q_ref, u, tilt_deg, heave_active, path_running, ik_ok.
-        return ControlOutput(counts, AUTO, q, pos, ref_s, q_ref, w,
-                             math.degrees(theta) if theta else 0.0, self.heave_on,
-                             path.start_s is not None, ik_ok)
+        return ControlOutput(counts=counts, mode=AUTO, q=q, pos=pos, pos_ref=ref_s, q_ref=q_ref, u=w,
+                             tilt_deg=math.degrees(theta) if theta else 0.0, heave_active=self.heave_on,
+                             path_running=path.start_s is not None, ik_ok=ik_ok)
 
     def _joint_loop(self, q, q_ref, feed_forward) -> list[float]:
         dt = self.dt
         integral = self.integral
         w = []
-        append = w.append
-        # zip over the 4 joints: no per-joint indexing of q, q_ref, feed_forward (hot path).
         for j, (kp, ki, bound, limit, lo, hi), q_j, ref_j, ff_j in zip(
                 range(4), self._joint_gains, q, q_ref, feed_forward):
             e = ref_j - q_j
@@ -325,7 +322,7 @@ class CranecatController:
                 command = limit
             elif command < -limit:
                 command = -limit
-            append(command)
+            w.append(command)
         self.w_last = w
         return w
 

@@ -15,11 +15,11 @@ online estimators keep the inverse close to the valve actually fitted:
 """
 from __future__ import annotations
 
-from cranecat.plant.params import ValveParams
+from cranecat.pdo.servo import COUNT_MAX, COUNT_MIN
+from cranecat.valve import ValveParams
 
 TELESCOPE_FULL_M = 0.20
 TELESCOPE_PER_M = 1.0 / TELESCOPE_FULL_M    # q4 -> extension; the value (1.0 / TELESCOPE_FULL_M) had per step
-COUNT_MIN, COUNT_MAX = 250, 450          # output-slave clamp range (esi/slaves.yaml)
 
 
 class DeadbandAdapter:
@@ -84,7 +84,9 @@ class GainEstimator:
         self.w_f = 0.0
         self.v_f = 0.0
         self.q_last: float | None = None
-        self._dt = self._a = self._b = None
+        # Filter coefficients for the loop period, set on the first update (and if dt changes).
+        self._dt: float | None = None
+        self._a = self._b = 0.0
 
     def update(self, w: float, q: float, dt: float) -> None:
         q_last = self.q_last
@@ -137,7 +139,9 @@ class ValveIdentifier:
         self.filt = [0.0, 0.0]        # after the measurement low-pass
         self.v_meas = 0.0
         self.q_last: float | None = None
-        self._dt = self._a_servo = self._b = self._rate_dt = None
+        # Filter coefficients for the loop period, set on the first update (and if dt changes).
+        self._dt: float | None = None
+        self._a_servo = self._b = self._rate_dt = 0.0
         self._exponent = valve.exponent
         self._shift = valve.deadband_shift_q4
         self._drop = valve.vmax_q4_drop

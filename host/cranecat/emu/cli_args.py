@@ -1,6 +1,7 @@
 """Argument parsing and start-up shared by `cranecat emu` and `python -m cranecat.emu`."""
 from __future__ import annotations
 
+from cranecat.errors import EXIT_INPUT, EXIT_IO, CranecatError
 import argparse
 from pathlib import Path
 
@@ -10,8 +11,12 @@ from pathlib import Path
 FIRMWARE_BACKENDS = ("native",)
 
 
-class EmuStartError(Exception):
+class EmuStartError(CranecatError):
     """Start-up problem meant for the user (bad interface, missing image, ...)."""
+
+    def __init__(self, message: str, exit_code: int = EXIT_IO):
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,7 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="how the firmware runs: native = its code built for the host "
                              "(python -m cranecat.emu.firmware_lib builds it)")
     parser.add_argument("--al-mode", choices=("emulation", "strict"), default="emulation",
-                        help="emulation: ESC device emulation like the EasyCAT; strict: full AL state machine with AL codes")
+                        help="emulation: ESC device emulation like the EasyCAT; "
+                             "strict: full AL state machine with AL codes")
     parser.add_argument("--sii-output", type=Path, help="SII image of the output slave (position 0)")
     parser.add_argument("--sii-input", type=Path, help="SII image of the input slave (position 1)")
     parser.add_argument("--eeprom-dir", type=Path, help="persist EEPROM writes to DIR/<slave key>.bin")
@@ -62,7 +68,9 @@ def run(args: argparse.Namespace) -> int:
         emulated = build_segment(app=app, strict=args.al_mode == "strict",
                                  sii_paths={"output_slave": args.sii_output, "input_slave": args.sii_input},
                                  eeprom_dir=args.eeprom_dir, plant_setup=setup)
-    except (FileNotFoundError, ValueError) as exc:
+    except (FileNotFoundError, ValueError) as exc:     # a named image missing or not an SII: bad input
+        raise EmuStartError(str(exc), EXIT_INPUT) from exc
+    except OSError as exc:
         raise EmuStartError(str(exc)) from exc
     options = ServerOptions(iface=args.iface, control_path=args.control, ready_file=args.ready_file,
                             app_period_s=args.app_period_ms / 1000.0, verbose=args.verbose,

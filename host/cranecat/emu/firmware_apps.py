@@ -9,6 +9,8 @@ the ESC's SyncManager, as the LAN9252 does at the end of a PDI write.
 """
 from __future__ import annotations
 
+from typing import Any
+
 from .firmware_slaves import (FAULT_ABSENT, FAULT_NACK, INPUT_DEVICES, INPUTS_ADDR, PLANT_STEP_S, FirmwareInputSlave,
                               FirmwareOutputSlave, PlantDrive)
 
@@ -45,11 +47,11 @@ def _load_scenario(name: str, controller: str):
 
 
 class _FirmwareApp:
-    slave_class = FirmwareInputSlave
+    slave_class: type[FirmwareInputSlave] | type[FirmwareOutputSlave] = FirmwareInputSlave
 
     def __init__(self, world: PlantWorld):
         self.world = world
-        self.slave = None
+        self.slave: Any = None          # the slave_class instance once booted
         self._published = 0
         self.last: dict = {}
 

@@ -10,6 +10,8 @@ import math
 import random
 from typing import Callable, Sequence
 
+from cranecat.pdo.servo import NEUTRAL
+
 from .params import JOINT_VALVES, PlantParams, ValveParams
 
 # PCA9685 channel order (esi/slaves.yaml): slew, jib, rotator, boom, claw, telescope.
@@ -60,7 +62,7 @@ class CranePlant:
         self.t = 0.0
         self.q = list(params.initial_q)
         self.qdot = [0.0, 0.0, 0.0, 0.0]
-        neutral = [350.0, 350.0, 350.0, 350.0, 335.0, 340.0]
+        neutral = [float(count) for count in NEUTRAL]   # esi/slaves.yaml, channel order
         self.servo = neutral[:]              # servo horn positions, counts
         self.applied = [int(v) for v in neutral]
         self.tilt_deg, self.tilt_rate_dps = self.tilt_profile(0.0)
@@ -82,8 +84,8 @@ class CranePlant:
         tau = p.flow_time_constant_s * (1.0 + p.flow_time_constant_q4_gain * extension)
         beta = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
         for j, valve in enumerate(self._valves):
-            target = valve_velocity(valve, self.servo[JOINT_CHANNEL[j]], self.q[3])
-            self.qdot[j] += (target - self.qdot[j]) * beta
+            velocity = valve_velocity(valve, self.servo[JOINT_CHANNEL[j]], self.q[3])
+            self.qdot[j] += (velocity - self.qdot[j]) * beta
             q = self.q[j] + self.qdot[j] * dt
             lo, hi = p.stops[j]
             if q <= lo or q >= hi:

@@ -11,11 +11,16 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from .bus import BusConfig
-from .cyclic import RttSummary
-from .io import EtherCatIO, ethercat_io
-from .realtime import fifo_priority
+from cranecat.ethercat.bus import BusConfig
+from cranecat.ethercat.cyclic import RttSummary
+from cranecat.ethercat.io import ethercat_io
+from cranecat.realtime import fifo_priority
+
+if TYPE_CHECKING:
+    from cranecat.sim.log import CycleLog
+    from cranecat.sim.scenarios import Scenario
 
 MODES = ("manual", "auto", "path")
 DEVICE_SESSION_S = 120.0  # default length of a joystick-device session
@@ -23,8 +28,8 @@ DEVICE_SESSION_S = 120.0  # default length of a joystick-device session
 
 @dataclass
 class SessionResult:
-    log: object  # cranecat.sim.log.CycleLog
-    scenario: object
+    log: CycleLog
+    scenario: Scenario
     summary: dict
     bus: RttSummary
     events: list[str]
@@ -91,21 +96,22 @@ def _finite(value):
 
 
 def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s: float = 0.01,
-                controller: str = "cranecat", duration_s: float | None = None,
+                controller: str = "cranecat", config_file: Path | None = None,
+                duration_s: float | None = None,
                 watchdog_ms: float = 50.0, joystick: str | None = None, netns: str | None = None,
                 out_dir: Path | None = None, progress: Callable[[float, float], None] | None = None,
                 on_event: Callable | None = None, rt_priority: int | None = None) -> SessionResult:
     from cranecat.control import ControlConfig, make_controller
     from cranecat.sim.log import summary as sim_summary
-    from cranecat.sim.loop import run_loop
+    from cranecat.session.loop import run_loop
 
-    config = ControlConfig.load(None, controller)
+    config = ControlConfig.load(config_file, controller)
     ctrl = make_controller(controller, config, dt=period_s)
     device = None
     if joystick:
         from cranecat.control.joystick import OperatorInput
 
-        from .joystick_device import JoystickDevice
+        from cranecat.hid.joystick_device import JoystickDevice
 
         device = JoystickDevice(joystick, config.joystick,
                                 OperatorInput(manual=mode == "manual", auto=mode != "manual", heave=heave))
@@ -113,7 +119,6 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
     options = BusConfig(period_s=period_s, watchdog_ms=watchdog_ms)
     try:
         with fifo_priority(rt_priority), ethercat_io(iface, options, netns=netns, on_event=on_event) as io:
-            io: EtherCatIO
             log = run_loop(io, ctrl, scenario, period_s, duration_s=duration_s, progress=progress)
             bus_summary = io.stats.summary()
             events = [f"cycle {cycle}: {event}" for cycle, event in io.events]
