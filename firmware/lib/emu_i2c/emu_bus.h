@@ -4,7 +4,8 @@
 // START(1) + 9 bits per byte incl. the address byte(s) + 1 for a repeated START + STOP(1).
 // E.g. an AS5600 2-byte register read at 400 kHz:
 //   S + [addr+W, reg] + Sr + [addr+R, 2 data] + P = 1 + 18 + 1 + 27 + 1 = 48 bits = 120 us.
-// A transaction that times out costs the configured Wire timeout.
+// A transaction that times out costs the configured timeout once (AvrTwiBus bounds each
+// single wait and ends the transaction at the first one that runs out).
 //
 // Topology: devices attach upstream or behind a TCA9548A channel; downstream devices are
 // only visible while that channel is enabled (and the switch itself is powered).
@@ -23,6 +24,9 @@ class EmuTca9548a;
 // Fault injection. Counters are "next N occurrences"; kForever never runs out.
 struct Faults {
   static const uint32_t kForever = 0xFFFFFFFFu;
+  // The counters below apply only after this many more transactions to this device have
+  // passed untouched (a fault at exactly the (after+1)-th transaction).
+  uint32_t after = 0;
   uint32_t addrNack = 0;      // NACK the address byte of the next N transactions
   uint32_t dataNack = 0;      // NACK the next N written data bytes
   uint32_t timeouts = 0;      // next N transactions hang (SCL stretched) until the timeout
@@ -125,6 +129,10 @@ class EmuBus : public cc::I2cBus {
  private:
   cc::I2cStatus transact(uint8_t addr, const uint8_t* w, uint8_t wlen, uint8_t* r,
                          uint8_t rlen, bool doWrite, bool doRead);
+  // The transaction as the addressed devices see it, with the faults f applied.
+  cc::I2cStatus deliver(Device** hit, uint8_t n, const uint8_t* w, uint8_t wlen, uint8_t* r,
+                        uint8_t rlen, bool doWrite, bool doRead, Faults& f, uint32_t bits,
+                        uint64_t timeoutNs);
   bool visible(const Device& d) const;
   void spend(uint64_t ns);
 
