@@ -7,7 +7,6 @@ a more sensitive valve (short span, high vmax) on top, and a weaker valve (low v
 that has to be driven past its modelled full opening.
 """
 import pytest
-
 from cranecat.plant import PlantParams
 from cranecat.sim.perturb import group_perturbed
 from cranecat.sim.runner import simulate
@@ -31,12 +30,7 @@ def _ratios(scenario, duration, plant):
 @pytest.mark.parametrize("scenario,duration", [("path", PATH_S), ("heave", HEAVE_S)])
 @pytest.mark.parametrize("signs", [LAG_UP_DEADBAND_DOWN, SENSITIVE_VALVE, WEAK_VALVE],
                          ids=["lag+deadband-", "sensitive-valve", "weak-valve"])
-def test_group_corner_stays_at_most_half_of_the_seed(scenario, duration, signs, request):
-    if signs is SENSITIVE_VALVE and scenario == "path":
-        # The seed baseline is the firmware's MA-32 comparison build, which averages the tilt
-        # but not the ToF range; the seed sketch also averaged 32 ToF ranges (seed-facts),
-        # whose lag this corner's seed error depends on. Measured: max ratio 0.51.
-        request.applymarker(pytest.mark.xfail(strict=True, reason="seed baseline lacks the sketch's ToF MA-32"))
+def test_group_corner_stays_at_most_half_of_the_seed(scenario, duration, signs):
     plant = group_perturbed(PlantParams.load(None), signs, 0.3)
     max_ratio, rms_ratio = _ratios(scenario, duration, plant)
     assert max_ratio <= 0.5 and rms_ratio <= 0.5
