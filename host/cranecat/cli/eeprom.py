@@ -1,4 +1,5 @@
-"""`cranecat eeprom read|write|verify --iface IF --slave N [FILE]`: a slave's SII EEPROM via SOEM.
+"""`cranecat eeprom read|write|verify --iface IF --slave N [FILE]`: a slave's SII EEPROM via SOEM;
+`cranecat eeprom decode|dump FILE | --iface IF --slave N`: what an image contains.
 
 Replaces Easy Configurator's EEPROM step. `write` takes the generated image for the slave's
 YAML device by default, refuses an image whose identity does not match the YAML (unless
@@ -35,6 +36,7 @@ def register(subparsers, summary: str) -> None:
                            help="write an image whose identity differs from the YAML")
             a.add_argument("--full", action="store_true", help="write every word, not only those that differ")
         a.set_defaults(func=run)
+    _register_inspect(actions)
 
 
 class _ProgressBar:
@@ -124,3 +126,88 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(str(exc), 1) from None
     finally:
         bus.close()
+
+
+# ---- decode / dump: an image file or a live slave's EEPROM, shown ------------------------
+
+def _register_inspect(actions) -> None:
+    texts = {
+        "decode": "show the SII fields: header with CRC check, strings, General, FMMU, SyncM, "
+                  "TxPDO/RxPDO, DC",
+        "dump": "hex dump of the SII with word addresses",
+    }
+    for action, text in texts.items():
+        a = actions.add_parser(action, help=text, description=text + ". Give an image FILE, or "
+                               "--iface and --slave to read the slave's EEPROM (through its end marker).")
+        a.add_argument("file", nargs="?", type=Path, help="SII image (e.g. esi/generated/CRANECAT_INPUT.bin)")
+        a.add_argument("--iface", help="network interface of the EtherCAT segment (instead of FILE)")
+        a.add_argument("--slave", type=int, metavar="N", help="slave position, 1 = first after the master")
+        if action == "decode":
+            a.add_argument("--json", action="store_true", help="print the decoded fields as JSON")
+        else:
+            a.add_argument("--bytes", type=int, dest="nbytes", default=None,
+                           help="bytes to show (default: the file, or a live EEPROM through its end marker)")
+        a.set_defaults(func=run_inspect)
+
+
+def _image_for_inspect(args: argparse.Namespace) -> tuple[bytes, str]:
+    from cranecat.errors import DeviceIOError, InputError
+
+    if (args.file is None) == (args.iface is None):
+        raise InputError(f"eeprom {args.action}: give either an image FILE or --iface IF --slave N")
+    if args.file is not None:
+        try:
+            return args.file.read_bytes(), str(args.file)
+        except OSError as exc:
+            raise DeviceIOError(f"cannot read image {args.file}: {exc.strerror}") from None
+    if args.slave is None:
+        raise InputError(f"eeprom {args.action} --iface needs --slave N")
+    from cranecat.ethercat import EtherCatError
+    from cranecat.ethercat.pysoem_bus import PysoemBus
+    from cranecat.ethercat.siiscan import read_to_end
+
+    bus = PysoemBus(args.iface)
+    try:
+        bus.open()
+        found = bus.scan()
+        if not 1 <= args.slave <= len(found):
+            raise DeviceIOError(f"no slave {args.slave} on {args.iface}: {len(found)} slave(s) found")
+        slave = bus.slave(args.slave - 1)
+        nbytes = getattr(args, "nbytes", None)
+        data = sii_read(slave, nbytes) if nbytes else read_to_end(slave)
+        return data, f"slave {args.slave} ({found[args.slave - 1].name}) on {args.iface}"
+    except EtherCatError as exc:
+        raise DeviceIOError(str(exc)) from None
+    finally:
+        bus.close()
+
+
+def sii_read(slave, nbytes: int) -> bytes:
+    from cranecat.ethercat import eeprom as sii
+
+    return sii.read_sii(slave, nbytes)
+
+
+def run_inspect(args: argparse.Namespace) -> int:
+    import json
+
+    from cranecat.errors import InputError
+    from cranecat.esi import sii, sii_report
+
+    image, source = _image_for_inspect(args)
+    if args.action == "dump":
+        if args.nbytes:
+            image = image[:args.nbytes]
+        print(f"{source}: {len(image)} bytes")
+        print(sii_report.hexdump(image))
+        return 0
+    try:
+        rep = sii_report.report(image)
+    except sii.SiiError as exc:
+        raise InputError(f"{source} is not a valid SII image: {exc}") from None
+    if args.json:
+        print(json.dumps({"source": source, **rep}, indent=2))
+    else:
+        print(f"{source}:")
+        print(sii_report.render(rep))
+    return 0 if rep["header"]["crc"]["ok"] else 1

@@ -46,3 +46,25 @@ def read_summary(slave) -> SiiSummary:
         summary.categories.append((sii.CATEGORY_NAMES.get(cat_type & 0x7FFF, f"type{cat_type}"), cat_words))
         word += 2 + cat_words
     return summary
+
+
+def read_to_end(slave, max_bytes: int = 4096) -> bytes:
+    """The SII from word 0 through its end marker, read through SOEM (category by category,
+    so a 4 KiB EEPROM holding 900 bytes costs 900 bytes of reads). A walk that finds no end
+    marker within `max_bytes` returns what it read."""
+    out = bytearray()
+
+    def fill(nbytes: int) -> None:
+        while len(out) < min(nbytes, max_bytes):
+            out.extend(slave.eeprom_read(len(out) // 2))
+
+    fill(sii.CATEGORIES_START)
+    pos = sii.CATEGORIES_START
+    while pos + 4 <= max_bytes:
+        fill(pos + 4)
+        cat_type, cat_words = struct.unpack_from("<HH", out, pos)
+        if cat_type == sii.CAT_END:
+            return bytes(out[:pos + 2])
+        pos += 4 + 2 * cat_words
+        fill(pos)
+    return bytes(out[:max_bytes])
