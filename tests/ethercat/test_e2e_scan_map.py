@@ -1,0 +1,103 @@
+"""`cranecat scan --map --json` on the emulated segment: every PDO entry of the YAML at the
+offset the host codec (cranecat.pdo) reads it, SM / FMMU / ports / error counters from the
+ESC; a re-ordered SII is reported one line per moved entry."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import pytest
+
+from cranecat.esi import sii
+from cranecat.esi.spec import load_segment
+from cranecat.pdo import codec, device_info
+
+from .conftest import REPO
+
+pytestmark = pytest.mark.usefixtures("needs_netns")
+
+
+def _cli(emu, *args):
+    cmd = [*emu.segment.exec_prefix(), sys.executable, "-m", "cranecat", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+
+
+def _codec_entries(key: str, direction: str):
+    """name -> (bit offset in the record, bit length, type) as the host codec decodes it."""
+    out = {}
+    for f in codec(key, direction).fields:
+        if not f.get("bits"):
+            out[f["name"]] = (8 * f["offset"], 8 * f["size"], f["type"])
+        for b in f.get("bits", ()):
+            out[b["name"]] = (8 * f["offset"] + b["shift"], b["width"], b["type"])
+    return out
+
+
+def test_scan_map_json_lists_every_yaml_entry_at_the_codec_offset(emulator):
+    r = _cli(emulator, "scan", "--iface", emulator.iface, "--map", "--json")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr
+    result = json.loads(r.stdout)
+    assert result["problems"] == [] and result["mapped"] is True
+    assert [s["yaml"]["key"] for s in result["slaves"]] == ["output_slave", "input_slave"]
+    image_bits = {"inputs": set(), "outputs": set()}
+    for s in result["slaves"]:
+        key, d = s["yaml"]["key"], s["detail"]
+        assert d["state"] == "SAFEOP" and d["al_status_code"] == "0x0000"
+        assert d["dc_supported"] is True
+        assert d["ports"][0]["kind"] == "MII" and d["ports"][0]["link"] is True
+        assert sum(d["errors"]["invalid_frame"] + d["errors"]["rx_error"]) == 0
+        assert d["mailbox"] == "no mailbox"
+        fmmu_start = {f["direction_name"]: 8 * f["logical_start"] + f["logical_start_bit"]
+                      for f in d["fmmus"] if f["active"]}
+        sms = {sm["type"]: sm for sm in d["sync_managers"]}
+        info = device_info(key)
+        assert sms["Outputs"]["start"] == 0x1000 and sms["Outputs"]["length"] == info["rx_size"]
+        assert sms["Inputs"]["start"] == 0x1200 and sms["Inputs"]["length"] == info["tx_size"]
+        mapped = {(e["direction"], e["name"]): e for e in d["entries"] if e["index"] != "0x0000"}
+        for direction, master_view, fmmu_dir in (("rx", "outputs", "write"), ("tx", "inputs", "read")):
+            want = _codec_entries(key, direction)
+            got = {name: e for (dirn, name), e in mapped.items() if dirn == master_view}
+            assert set(got) == set(want), (key, direction)
+            for name, (bit, bit_len, dtype) in want.items():
+                e = got[name]
+                assert (e["record_bit"], e["bit_len"], e["type"]) == (bit, bit_len, dtype), (key, name)
+                assert e["image_bit"] == fmmu_start[fmmu_dir] + bit, (key, name)
+                assert e["record_offset"] == f"{bit // 8}.{bit % 8}"
+                image_bits[master_view].add(e["image_bit"])
+    # Both slaves' entries share one process image without overlapping.
+    n = sum(len(_codec_entries(k, d)) for k in ("output_slave", "input_slave") for d in ("rx",))
+    assert len(image_bits["outputs"]) == n
+
+
+def test_scan_map_text_names_the_offsets(emulator):
+    r = _cli(emulator, "scan", "--iface", emulator.iface, "--map", "--sdo")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr
+    out = r.stdout
+    # Process image: outputs 0..15 (14 B + 2 B), the input slave's inputs after the output slave's 20 B.
+    assert "outputs   14.0  0x7000:01  command                  USINT   8" in out
+    assert "inputs    36.0  0x6000:01  sample_counter           UDINT  32" in out
+    assert "inputs    72.6  0x6000:10  tof_fresh                BOOL    1" in out
+    assert "FMMU1     logical 0x00000024.0  length  54  physical 0x1200  read  Inputs" in out
+    assert out.count("mailbox   no mailbox") == 2
+    assert "segment matches esi/slaves.yaml" in out
+
+
+def test_reordered_sii_is_one_line_per_moved_entry(make_emulator, tmp_path):
+    segment = load_segment(REPO / "esi" / "slaves.yaml")
+    device = segment.device("input_slave")
+    tx = device.pdos["tx"]
+    e = list(tx.entries)
+    e[1], e[2] = e[2], e[1]                                        # encoder1_rad <-> encoder2_rad
+    changed = dataclasses.replace(device, pdos={**device.pdos, "tx": dataclasses.replace(tx, entries=tuple(e))})
+    image = tmp_path / "swapped.bin"
+    image.write_bytes(sii.encode(segment, changed))
+    emu = make_emulator("--sii-input", str(image))
+    r = _cli(emu, "scan", "--iface", emu.iface, "--map")
+    assert r.returncode == 1, r.stdout[-3000:] + r.stderr
+    lines = [ln.strip() for ln in r.stdout.split("MISMATCH against esi/slaves.yaml:")[1].splitlines() if ln.strip()]
+    assert lines == [
+        "- slave 2 (CRANECAT_INPUT): inputs entry 'encoder1_rad' sits at 8.0, the host codec reads it at 4.0",
+        "- slave 2 (CRANECAT_INPUT): inputs entry 'encoder2_rad' sits at 4.0, the host codec reads it at 8.0",
+    ]
