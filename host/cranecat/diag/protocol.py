@@ -16,6 +16,7 @@ MAX_RATE_HZ = 50
 
 _KEY_RE = re.compile(r"[a-z0-9_]+\Z")
 _TAG_RE = re.compile(r"[A-Z][A-Z0-9]{0,7}\Z")
+_UPPER_HEX = b"0123456789ABCDEF"
 
 
 class LineError(ValueError):
@@ -81,10 +82,10 @@ def parse_line(raw: bytes) -> Line:
     if star < 0 or len(line) - star != 3:
         raise LineError("truncated", "no '*HH' checksum at the end")
     body = line[1:star]
-    try:
-        want = int(line[star + 1:].decode("ascii"), 16)
-    except (UnicodeDecodeError, ValueError):
-        raise LineError("bad_checksum", "checksum is not two hex digits") from None
+    digits = line[star + 1:]
+    if not all(b in _UPPER_HEX for b in digits):       # the spec: two upper-case hex digits
+        raise LineError("bad_checksum", f"checksum {digits!r} is not two upper-case hex digits")
+    want = int(digits.decode("ascii"), 16)
     if checksum(body) != want:
         raise LineError("bad_checksum", f"checksum {want:02X}, computed {checksum(body):02X}")
     try:
