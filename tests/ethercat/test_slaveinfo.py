@@ -127,7 +127,8 @@ def test_object_dictionary_error_is_a_note():
     slave = FakeSlave(_with_coe_mailbox(IMAGE), od=OSError("SDO info: abort 0x06010000"))
     info = _info(slave)
     read_od(info, slave)
-    assert info.od is None and info.notes == ["object dictionary unreadable: SDO info: abort 0x06010000"]
+    assert info.od is None and info.notes == [
+        "no SDO information (SDO info: abort 0x06010000); standard objects read by SDO upload"]
 
 
 def test_wrong_type_missing_and_extra_entries_are_one_line_each():
@@ -143,3 +144,28 @@ def test_wrong_type_missing_and_extra_entries_are_one_line_each():
         "slave 2 (X): inputs entry 'cycle_us' (UINT at 50.0) is not mapped",
         "slave 2 (X): inputs entry 'imu_faults' (0x6000:18) is mapped but not in the YAML",
     ]
+
+
+class NoSdoInfoSlave(FakeSlave):
+    """A CoE slave without SDO information: od fails, sdo_read answers two objects."""
+
+    OBJECTS = {(0x1000, 0): (0x00001389).to_bytes(4, "little"), (0x1018, 1): (0x2).to_bytes(4, "little"),
+               (0x1008, 0): b"EL3255\0"}
+
+    def sdo_read(self, index, sub):
+        if (index, sub) not in self.OBJECTS:
+            raise OSError("SDO abort 0x06020000 (object does not exist)")
+        return self.OBJECTS[(index, sub)]
+
+
+def test_without_sdo_information_the_standard_objects_are_read_by_upload(capsys):
+    slave = NoSdoInfoSlave(_with_coe_mailbox(IMAGE), od=OSError("SDO info not supported"))
+    info = _info(slave)
+    read_od(info, slave)
+    assert info.od is None
+    assert [(v["index"], v["subindex"], v["value"]) for v in info.sdo_values] == [
+        (0x1000, 0, "0x00001389"), (0x1008, 0, "EL3255"), (0x1018, 1, "0x00000002")]
+    _print_detail(info.to_json())
+    out = capsys.readouterr().out
+    assert "mailbox   CoE out 0x1000+128 in 0x1080+128" in out
+    assert "SDO       0x1008:00  Manufacturer device name       EL3255" in out

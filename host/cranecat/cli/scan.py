@@ -189,8 +189,10 @@ def _print_detail(d: dict) -> None:
             for sub in o["subentries"]:
                 print(f"        :{sub['subindex']:02X}  {sub['name']:<28} {sub['type']:<6} "
                       f"{sub['bit_len']:3d} bit  access {sub['access']}")
-    elif d["mailbox"] == "no mailbox" or not d["has_coe"]:
+    else:
         print(f"    mailbox   {d['mailbox']}")
+    for v in d["sdo_values"]:
+        print(f"    SDO       0x{v['index']:04X}:{v['subindex']:02X}  {v['name']:<30} {v['value']}")
     for note in d["notes"]:
         print(f"    note      {note}")
 

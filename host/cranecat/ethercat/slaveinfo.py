@@ -163,6 +163,7 @@ class SlaveInfo:
     mailbox: str = "no mailbox"     # "no mailbox" or e.g. "CoE out 0x1000+128 in 0x1080+128"
     has_coe: bool = False
     od: list[OdEntry] | None = None  # None: not read
+    sdo_values: list[dict] = field(default_factory=list)   # standard objects by SDO upload
     notes: list[str] = field(default_factory=list)   # what could not be read, and why
 
     @property
@@ -238,14 +239,44 @@ def place_entries(info: SlaveInfo, sii_image: sii.SiiImage) -> None:
             used[pdo.sm] = used.get(pdo.sm, 0) + pdo.bit_len
 
 
+#: Objects every CoE slave has (ETG.1000.6), read by SDO upload when SDO information is not
+#: offered: (index, subindex, name, kind) with kind "u32" or "text".
+STANDARD_OBJECTS = (
+    (0x1000, 0, "Device type", "u32"),
+    (0x1008, 0, "Manufacturer device name", "text"),
+    (0x1009, 0, "Manufacturer hardware version", "text"),
+    (0x100A, 0, "Manufacturer software version", "text"),
+    (0x1018, 1, "Identity: vendor id", "u32"),
+    (0x1018, 2, "Identity: product code", "u32"),
+    (0x1018, 3, "Identity: revision", "u32"),
+    (0x1018, 4, "Identity: serial number", "u32"),
+)
+
+
+def read_standard_objects(info: SlaveInfo, slave) -> None:
+    """The standard objects by SDO upload; those the slave refuses are left out."""
+    for index, sub, name, kind in STANDARD_OBJECTS:
+        try:
+            raw = bytes(slave.sdo_read(index, sub))
+        except Exception:           # abort (object absent) or mailbox error: not listed
+            continue
+        if kind == "u32":
+            value = f"0x{int.from_bytes(raw[:4].ljust(4, bytes(1)), 'little'):08X}"
+        else:
+            value = raw.rstrip(bytes(1)).decode("latin-1", "replace")
+        info.sdo_values.append({"index": index, "subindex": sub, "name": name, "value": value})
+
+
 def read_od(info: SlaveInfo, slave) -> None:
-    """The CoE object dictionary through SDO information (pysoem `od`)."""
+    """The CoE object dictionary through SDO information (pysoem `od`); without SDO
+    information, the standard objects by SDO upload."""
     if not info.has_coe:
         return
     try:
         objects = slave.od
     except Exception as exc:       # SDO-info is optional in CoE: a finding, not a crash
-        info.notes.append(f"object dictionary unreadable: {exc}")
+        info.notes.append(f"no SDO information ({exc}); standard objects read by SDO upload")
+        read_standard_objects(info, slave)
         return
     info.od = []
     for obj in objects:
