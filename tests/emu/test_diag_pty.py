@@ -106,8 +106,9 @@ def test_the_tool_can_close_and_reopen_the_port(tmp_path):
     with DiagPty(fake.source, fake.sink) as bridge:
         for n in range(2):
             port = serial.Serial(bridge.path, 115200, timeout=0.2)
-            port.write(f"?RATE={n}\r\n".encode())
-            assert _pump_until(bridge, lambda: fake.received.endswith(f"?RATE={n}\r\n".encode()))
+            request = f"?RATE={n}\r\n".encode()
+            port.write(request)
+            assert _pump_until(bridge, lambda request=request: fake.received.endswith(request))
             port.close()
             bridge.pump()                              # no EIO / hang-up after the close
 

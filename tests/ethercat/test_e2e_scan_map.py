@@ -101,3 +101,14 @@ def test_reordered_sii_is_one_line_per_moved_entry(make_emulator, tmp_path):
         "- slave 2 (CRANECAT_INPUT): inputs entry 'encoder1_rad' sits at 8.0, the host codec reads it at 4.0",
         "- slave 2 (CRANECAT_INPUT): inputs entry 'encoder2_rad' sits at 4.0, the host codec reads it at 8.0",
     ]
+
+
+def test_plain_scan_json_has_identities_states_and_the_verdict(emulator):
+    r = _cli(emulator, "scan", "--iface", emulator.iface, "--no-map", "--json")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr
+    result = json.loads(r.stdout)
+    assert result["mapped"] is False and result["matches"] is True
+    assert [(s["name"], s["product_code"], s["input_bytes"]) for s in result["slaves"]] == [
+        ("CRANECAT_OUTPUT", "0x0CC00002", None), ("CRANECAT_INPUT", "0x0CC00001", None)]
+    assert all(s["state"] in ("INIT", "PREOP") and s["sii"].startswith("EEPROM 32 kbit") for s in result["slaves"])
+    assert all("detail" not in s for s in result["slaves"])

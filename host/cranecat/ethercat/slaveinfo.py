@@ -324,12 +324,12 @@ def read_esc_info(info: SlaveInfo, slave, image: sii.SiiImage | None, *, mapped:
 def expected_entries(device_key: str) -> list[tuple[str, str, str, int, int]]:
     """(direction, name, type, record bit offset, bit length) of every YAML entry and bit field,
     as the host codec (cranecat.pdo) reads them."""
-    from cranecat.pdo import codec
-    from cranecat.pdo import generated_layout as layout
+    from cranecat.pdo import codec, device_info
 
+    info = device_info(device_key)
     out = []
     for d, direction in (("rx", "outputs"), ("tx", "inputs")):
-        if d not in layout.DEVICES[device_key]["pdos"]:
+        if not info[f"{d}_size"]:
             continue
         for f in codec(device_key, d).fields:
             bits = f.get("bits", ())
