@@ -1,13 +1,13 @@
 """Diag protocol v1 vectors written from docs/diag-protocol.md (tests/diag/vectors/), checked
 against the host parser here and against the firmware formatter / request parser in
-test/test_diag_vectors (built and run below). Checksums are computed from the spec's rule by
+test/test_diag_vectors (`pio test -e native`, run below). Checksums are computed from the spec's rule by
 each test, never copied from firmware output."""
 from __future__ import annotations
 
 import math
 import os
-import shutil
 import subprocess
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,8 +18,6 @@ from cranecat.diag.protocol import parse_int, parse_real
 
 REPO = Path(__file__).resolve().parents[2]
 VECTORS = REPO / "tests" / "diag" / "vectors" / "protocol_v1.txt"
-LIB = REPO / "firmware" / "lib"
-SUITE = REPO / "test" / "test_diag_vectors" / "test_diag_vectors.cpp"
 
 
 def spec_checksum(text: str) -> int:
@@ -128,41 +126,34 @@ def test_lower_case_checksum_vector_differs_only_in_case():
     assert len(StreamParser().feed((upper + "\r\n").encode())) == 1
 
 
-# ---- the firmware side: formatter and request parser, built on the host -----------------
+# ---- the firmware side: formatter and request parser (pio test -e native -f test_diag_vectors) ----
 
-def _gtest_available() -> bool:
-    return any(Path(p).exists() for p in ("/usr/lib/x86_64-linux-gnu/libgtest.a", "/usr/lib/libgtest.a",
-                                           "/usr/local/lib/libgtest.a", "/usr/lib/aarch64-linux-gnu/libgtest.a"))
-
-
-@pytest.fixture(scope="module")
-def firmware_vectors(tmp_path_factory) -> Path:
-    if shutil.which("g++") is None or not _gtest_available():
-        pytest.skip("g++ / libgtest-dev not installed (tools/setup.sh installs them)")
-    exe = tmp_path_factory.mktemp("diag_vectors") / "test_diag_vectors"
-    sources = [str(SUITE), str(LIB / "diag" / "diag_format.cpp"), str(LIB / "diag" / "diag_request.cpp")]
-    includes = [f"-I{LIB / d}" for d in ("diag", "hal", "pdo")]
-    proc = subprocess.run(["g++", "-std=gnu++17", "-Wall", "-Wextra", "-Werror", "-O1", *includes, *sources,
-                           "-lgtest", "-lgtest_main", "-pthread", "-o", str(exe)], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    return exe
+def _pio(vectors: Path) -> subprocess.CompletedProcess:
+    """The firmware suite test/test_diag_vectors through PlatformIO (the one firmware test
+    build), reading `vectors`."""
+    if not (REPO / ".piocore").is_dir():
+        pytest.skip("offline PlatformIO core not provisioned (tools/setup.sh)")
+    env = dict(os.environ, CC_DIAG_VECTORS=str(vectors), PLATFORMIO_DISABLE_UPGRADE_CHECK="1",
+               PLATFORMIO_SETTING_ENABLE_TELEMETRY="No", PLATFORMIO_NO_ANSI="1")
+    env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
+    env.setdefault("PLATFORMIO_CORE_DIR", str(REPO / ".piocore"))
+    return subprocess.run([sys.executable, "-m", "platformio", "test", "-e", "native", "-f", "test_diag_vectors",
+                           "-v"], cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
 
 
-def _run(exe: Path, vectors: Path) -> subprocess.CompletedProcess:
-    env = dict(os.environ, CC_DIAG_VECTORS=str(vectors))
-    return subprocess.run([str(exe)], capture_output=True, text=True, env=env, timeout=60)
+def test_firmware_formats_and_classifies_every_vector():
+    proc = _pio(VECTORS)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-4000:]
+    for case in ("FileIsThere", "FormatterWritesTheSpecLines", "RequestParserClassifiesTheSpecRequests"):
+        assert f"SpecVectors.{case}\t[PASSED]" in out, out[-3000:]
 
 
-def test_firmware_formats_and_classifies_every_vector(firmware_vectors):
-    proc = _run(firmware_vectors, VECTORS)
-    assert proc.returncode == 0, proc.stdout[-4000:]
-    assert "[  PASSED  ] 3 tests." in proc.stdout
-
-
-def test_firmware_check_fails_on_a_changed_vector(firmware_vectors, tmp_path):
+def test_firmware_check_fails_on_a_changed_vector(tmp_path):
     changed = tmp_path / "changed.txt"
     changed.write_text(VECTORS.read_text().replace("encoder2_rad=1.5000", "encoder2_rad=1.500")
                        .replace("request rate_value_missing BadArg", "request rate_value_missing SetRate"))
-    proc = _run(firmware_vectors, changed)
+    proc = _pio(changed)
+    out = proc.stdout + proc.stderr
     assert proc.returncode != 0
-    assert "vector val_reals_fixed_point" in proc.stdout and "request rate_value_missing" in proc.stdout
+    assert "vector val_reals_fixed_point" in out and "request rate_value_missing" in out
