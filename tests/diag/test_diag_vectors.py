@@ -146,7 +146,8 @@ def test_firmware_formats_and_classifies_every_vector():
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-4000:]
     for case in ("FileIsThere", "FormatterWritesTheSpecLines", "RequestParserClassifiesTheSpecRequests"):
-        assert f"SpecVectors.{case}\t[PASSED]" in out, out[-3000:]
+        assert f"[       OK ] SpecVectors.{case}" in out, out[-3000:]
+    assert "3 test cases: 3 succeeded" in out
 
 
 def test_firmware_check_fails_on_a_changed_vector(tmp_path):
