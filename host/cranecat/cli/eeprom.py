@@ -163,6 +163,7 @@ def _image_for_inspect(args: argparse.Namespace) -> tuple[bytes, str]:
     if args.slave is None:
         raise InputError(f"eeprom {args.action} --iface needs --slave N")
     from cranecat.ethercat import EtherCatError
+    from cranecat.ethercat import eeprom as sii_io
     from cranecat.ethercat.pysoem_bus import PysoemBus
     from cranecat.ethercat.siiscan import read_to_end
 
@@ -174,18 +175,12 @@ def _image_for_inspect(args: argparse.Namespace) -> tuple[bytes, str]:
             raise DeviceIOError(f"no slave {args.slave} on {args.iface}: {len(found)} slave(s) found")
         slave = bus.slave(args.slave - 1)
         nbytes = getattr(args, "nbytes", None)
-        data = sii_read(slave, nbytes) if nbytes else read_to_end(slave)
+        data = sii_io.read_sii(slave, nbytes) if nbytes else read_to_end(slave)
         return data, f"slave {args.slave} ({found[args.slave - 1].name}) on {args.iface}"
     except EtherCatError as exc:
         raise DeviceIOError(str(exc)) from None
     finally:
         bus.close()
-
-
-def sii_read(slave, nbytes: int) -> bytes:
-    from cranecat.ethercat import eeprom as sii
-
-    return sii.read_sii(slave, nbytes)
 
 
 def run_inspect(args: argparse.Namespace) -> int:

@@ -171,7 +171,7 @@ def _print_detail(d: dict) -> None:
             if f["active"]:
                 print(f"    FMMU{f['index']}     logical 0x{f['logical_start']:08X}.{f['logical_start_bit']}  "
                       f"length {f['length']:3d}  physical 0x{f['physical_start']:04X}  "
-                      f"{f['direction_name'] if 'direction_name' in f else _fmmu_dir(f['direction'])}  "
+                      f"{f['direction_name']}  "
                       f"{f['usage']}")
     if d["entries"]:
         print("    PDO entries (process image byte.bit, bits):")
@@ -195,7 +195,3 @@ def _print_detail(d: dict) -> None:
         print(f"    SDO       0x{v['index']:04X}:{v['subindex']:02X}  {v['name']:<30} {v['value']}")
     for note in d["notes"]:
         print(f"    note      {note}")
-
-
-def _fmmu_dir(direction: int) -> str:
-    return {1: "read", 2: "write", 3: "read/write"}.get(direction, "-")
