@@ -169,3 +169,8 @@ def test_without_sdo_information_the_standard_objects_are_read_by_upload(capsys)
     out = capsys.readouterr().out
     assert "mailbox   CoE out 0x1000+128 in 0x1080+128" in out
     assert "SDO       0x1008:00  Manufacturer device name       EL3255" in out
+
+
+def test_a_device_without_a_host_layout_is_not_compared():
+    info = _info(FakeSlave(IMAGE))
+    assert mapping_problems("slave 1 (EK1818)", "ek1818", info) == []

@@ -341,9 +341,13 @@ def expected_entries(device_key: str) -> list[tuple[str, str, str, int, int]]:
 
 
 def mapping_problems(label: str, device_key: str, info: SlaveInfo) -> list[str]:
-    """Differences between the mapped entries and the host's layout, one line each."""
+    """Differences between the mapped entries and the host's layout, one line each (none for
+    a device the host has no PDO layout of)."""
+    try:
+        want = expected_entries(device_key)
+    except KeyError:
+        return []
     found = {(e.direction, e.name): e for e in info.entries if not e.is_gap}
-    want = expected_entries(device_key)
     problems = []
     for direction, name, dtype, bit, bit_len in want:
         e = found.pop((direction, name), None)
