@@ -182,6 +182,7 @@ def _print_detail(d: dict) -> None:
             else:
                 print(f"      {e['direction']:<7} {e['image_offset']:>6}  {e['index']}:{e['subindex']:02X}  "
                       f"{e['name']:<24} {e['type']:<6} {e['bit_len']:2d}")
+    print(f"    mailbox   {d['mailbox']}")
     if d["od"] is not None:
         print(f"    CoE OD    {len(d['od'])} object(s)")
         for o in d["od"]:
@@ -189,8 +190,6 @@ def _print_detail(d: dict) -> None:
             for sub in o["subentries"]:
                 print(f"        :{sub['subindex']:02X}  {sub['name']:<28} {sub['type']:<6} "
                       f"{sub['bit_len']:3d} bit  access {sub['access']}")
-    else:
-        print(f"    mailbox   {d['mailbox']}")
     for v in d["sdo_values"]:
         print(f"    SDO       0x{v['index']:04X}:{v['subindex']:02X}  {v['name']:<30} {v['value']}")
     for note in d["notes"]:
