@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "cranecat_pdo.h"
+#include "diag_channel.h"
 #include "emu_bus.h"
 #include "emu_devices.h"
 #include "emu_esc.h"
@@ -31,7 +32,7 @@
 namespace {
 
 // Bumped whenever a signature below changes; the Python side refuses another value.
-const int kAbiVersion = 1;
+const int kAbiVersion = 2;
 // CPU time of one loop iteration beyond the modelled bus traffic (as the native tests).
 const uint32_t kRestOfLoopUs = 50;
 
@@ -47,18 +48,62 @@ class RamNv : public cc::NvStore {
   uint8_t mem[4096];
 };
 
+// The board's USB serial port as the diag channel sees it: a TX buffer of the size of
+// HardwareSerial's (64 bytes) that the host drains (ccs_diag_read) and an RX buffer the host
+// fills (ccs_diag_write). Draining is the wire; no baud rate is modelled.
+class HostSerial : public cc::SerialPort {
+ public:
+  enum : size_t { kTx = 64, kRx = 64 };
+  size_t availableForWrite() const override { return kTx - txLen_; }
+  size_t write(const uint8_t* data, size_t len) override {
+    const size_t n = len < availableForWrite() ? len : availableForWrite();
+    memcpy(tx_ + txLen_, data, n);
+    txLen_ += n;
+    return n;
+  }
+  int available() const override { return (int)(rxLen_ - rxPos_); }
+  int read() override { return rxPos_ < rxLen_ ? rx_[rxPos_++] : -1; }
+
+  uint32_t drain(uint8_t* out, uint32_t cap) {
+    const uint32_t n = txLen_ < cap ? (uint32_t)txLen_ : cap;
+    memcpy(out, tx_, n);
+    memmove(tx_, tx_ + n, txLen_ - n);
+    txLen_ -= n;
+    return n;
+  }
+  uint32_t feed(const uint8_t* in, uint32_t len) {
+    if (rxPos_ == rxLen_) rxPos_ = rxLen_ = 0;
+    const uint32_t room = (uint32_t)(kRx - rxLen_);
+    const uint32_t n = len < room ? len : room;   // a full RX buffer drops, as a UART's does
+    memcpy(rx_ + rxLen_, in, n);
+    rxLen_ += n;
+    return n;
+  }
+
+ private:
+  uint8_t tx_[kTx];
+  size_t txLen_ = 0;
+  uint8_t rx_[kRx];
+  size_t rxLen_ = 0, rxPos_ = 0;
+};
+
 struct Slave {
   explicit Slave(uint32_t timeoutUs)
       : bus(clock, 400000u, timeoutUs), escDev(clock), esc(escDev, clock) {}
   virtual ~Slave() {}
   virtual void begin() = 0;
   virtual void poll() = 0;
+  uint32_t millis() const { return (uint32_t)(clock.nanos() / 1000000u); }
 
   emu::VirtualClock clock{0};
   emu::EmuBus bus;
   emu::EmuEsc escDev;
   cc::Lan9252 esc;
   bool external = false;
+  // The diag channel as on the board (main.cpp), when ccs_enable_diag asked for it.
+  HostSerial serial;
+  cc::diag::Identity id;
+  cc::diag::Channel* diag = 0;
 };
 
 // Mega 2560: TCA9548A 0x70 with AS5600 on channels 1..3, VL53L0X and MPU9250 upstream;
@@ -72,9 +117,23 @@ struct InputSlave : Slave {
   }
   ~InputSlave() override {
     if (app) app->~InputApp();
+    if (diag) diag->~Channel();
+  }
+  void enableDiag() {
+    id.device = CC_DIAG_F("input_slave");
+    id.board = CC_DIAG_F("host");
+    id.fw_version = CC_DIAG_F("0.1.0");
+    id.git_describe = CC_DIAG_F(CC_GIT_DESCRIBE);
+    id.build_flags = CC_DIAG_F("tilt:" CC_TILT_FILTER_NAME);
+    id.vendor_id = CC_VENDOR_ID;
+    id.product_code = CC_INPUT_SLAVE_PRODUCT_CODE;
+    id.revision = CC_INPUT_SLAVE_REVISION;
+    diag = new (diagStore) cc::diag::StaticChannel<1024>(serial, id);
+    diag->setValFieldsPerCall(4);
   }
   void begin() override {
-    app = new (appStore) cc::InputApp(bus, esc, nv, clock, 0);
+    app = new (appStore) cc::InputApp(bus, esc, nv, clock, diag);
+    if (diag) diag->begin(millis());
     app->begin();
   }
   void poll() override { app->poll(); }
@@ -86,21 +145,42 @@ struct InputSlave : Slave {
   RamNv nv;
   cc::InputApp* app = 0;
   alignas(cc::InputApp) unsigned char appStore[sizeof(cc::InputApp)];
+  alignas(cc::diag::StaticChannel<1024>) unsigned char diagStore[sizeof(cc::diag::StaticChannel<1024>)];
 };
 
 // Uno: PCA9685 0x40 behind a RecoveringI2cBus, TWI at 400 kHz with a 1 ms timeout
 // (firmware/output_slave/main.cpp).
 struct OutputSlave : Slave {
-  OutputSlave() : Slave(1000u), rbus(bus, clock), pca(rbus, clock), app(esc, pca, clock, 0) {
-    bus.attach(pcaDev);
+  OutputSlave() : Slave(1000u), rbus(bus, clock), pca(rbus, clock) { bus.attach(pcaDev); }
+  ~OutputSlave() override {
+    if (app) app->~OutputApp();
+    if (diag) diag->~Channel();
   }
-  void begin() override { app.begin(); }
-  void poll() override { app.poll(); }
+  void enableDiag() {
+    id.device = CC_DIAG_F("output_slave");
+    id.board = CC_DIAG_F("host");
+    id.fw_version = CC_DIAG_F("0.1.0");
+    id.git_describe = CC_DIAG_F(CC_GIT_DESCRIBE);
+    id.build_flags = CC_DIAG_F("servos:6");
+    id.vendor_id = CC_VENDOR_ID;
+    id.product_code = CC_OUTPUT_SLAVE_PRODUCT_CODE;
+    id.revision = CC_OUTPUT_SLAVE_REVISION;
+    diag = new (diagStore) cc::diag::StaticChannel<320>(serial, id);
+    diag->setValFieldsPerCall(4);
+  }
+  void begin() override {
+    app = new (appStore) cc::OutputApp(esc, pca, clock, diag);
+    if (diag) diag->begin(millis());
+    app->begin();
+  }
+  void poll() override { app->poll(); }
 
   emu::EmuPca9685 pcaDev;
   cc::RecoveringI2cBus rbus;
   cc::Pca9685 pca;
-  cc::OutputApp app;
+  cc::OutputApp* app = 0;
+  alignas(cc::OutputApp) unsigned char appStore[sizeof(cc::OutputApp)];
+  alignas(cc::diag::StaticChannel<320>) unsigned char diagStore[sizeof(cc::diag::StaticChannel<320>)];
 };
 
 InputSlave* asInput(Slave* s) { return static_cast<InputSlave*>(s); }
@@ -179,6 +259,27 @@ CCS_API int ccs_store_zero(Handle* h, const int32_t* offsets) {
     if (s == cc::ZeroStore::Save::Failed) return 0;
   }
   return 0;
+}
+
+// The firmware's diag channel on a host serial port (as main.cpp sets it up on the board);
+// call before ccs_begin. Without it the apps run with no diag channel.
+CCS_API void ccs_enable_diag(Handle* h) {
+  if (h->slave->diag) return;
+  if (h->kind == 0) {
+    asInput(h->slave)->enableDiag();
+  } else {
+    asOutput(h->slave)->enableDiag();
+  }
+}
+
+// Bytes the firmware wrote to its serial port since the last call (at most cap).
+CCS_API uint32_t ccs_diag_read(Handle* h, uint8_t* out, uint32_t cap) {
+  return h->slave->serial.drain(out, cap);
+}
+
+// Bytes arriving on the firmware's serial port (requests); returns how many fitted.
+CCS_API uint32_t ccs_diag_write(Handle* h, const uint8_t* data, uint32_t len) {
+  return h->slave->serial.feed(data, len);
 }
 
 CCS_API void ccs_begin(Handle* h) { h->slave->begin(); }

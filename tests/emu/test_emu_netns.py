@@ -108,7 +108,12 @@ def soem_run(netns_emulator):
 
 
 def test_ready_line(netns_emulator):
-    assert netns_emulator["ready"].startswith(f"cranecat-emu ready iface={EMU_IF} slaves=2 pid=")
+    ready = netns_emulator["ready"]
+    assert ready.startswith(f"cranecat-emu ready iface={EMU_IF} slaves=2 pid=")
+    # each firmware's diag serial port on a pty (cranecat.emu.diag_pty)
+    ports = dict(t.split("=", 1) for t in ready.split()[5:])
+    assert set(ports) == {"diag_output_slave", "diag_input_slave"}
+    assert all(os.path.exists(p) and p.startswith("/dev/pts/") for p in ports.values())
 
 
 def test_config_init_finds_both_slaves_with_yaml_names_and_identities(soem_run):

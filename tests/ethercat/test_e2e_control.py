@@ -120,6 +120,7 @@ def test_demo_runs_the_heave_scenario_through_the_real_master(needs_netns, tmp_p
     assert cranecat(["demo", "--duration", "8", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "through the real master" in out and "WKC errors" in out
+    assert "cranecat demo: input_slave firmware diag on /dev/pts/" in out
     summary = json.loads((tmp_path / "heave_cranecat_summary.json").read_text())
     bus = summary["ethercat"]
     assert bus["cycles"] == 801

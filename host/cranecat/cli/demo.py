@@ -97,6 +97,8 @@ def run(args: argparse.Namespace) -> int:
                     print("cranecat demo: no SCHED_FIFO for the emulator (permission); normal scheduling")
             print(f"cranecat demo: namespace {emu.segment.namespace}, emulator pid {emu.process.pid} on "
                   f"{emu.segment.emulator_iface}, SOEM master on {emu.iface}, period {args.period_ms:g} ms")
+            for key, path in emu.diag_ports.items():
+                print(f"cranecat demo: {key} firmware diag on {path} (cranecat diag --port {path})")
             result = run_session(emu.iface, mode="auto", heave=True, period_s=period_s,
                                  controller=args.controller, duration_s=args.duration,
                                  netns=emu.segment.namespace, out_dir=args.out, rt_priority=args.rt_priority,

@@ -91,6 +91,10 @@ class PlantSetup:
     params_path: str | None = None
     scenario: str | None = None
     controller: str = "cranecat"
+    #: Each firmware's diag serial port on a pseudo-terminal (cranecat.emu.diag_pty);
+    #: `diag_link_dir` adds a stable symlink DIR/<slave key> to it.
+    diag_pty: bool = True
+    diag_link_dir: str | None = None
 
 
 def build_applications(kind: str, keys: list[str], setup: PlantSetup = PlantSetup()) -> dict[str, SlaveApplication]:

@@ -38,7 +38,20 @@ class EmulatedSegment:
 
     def restart_applications(self) -> None:
         """Fresh firmware models and plant (initial pose, firmware time 0)."""
+        self.close_applications()
         self.applications = build_applications(self.app_kind, list(SLAVE_KEYS), self.plant_setup)
+
+    def close_applications(self) -> None:
+        """Release what the applications hold (firmware instances, diag ptys)."""
+        for app in self.applications.values():
+            close = getattr(app, "close", None)
+            if close is not None:
+                close()
+
+    def diag_ports(self) -> dict[str, str]:
+        """Slave key -> the pty of its firmware's diag serial port (booted firmware only)."""
+        paths = {key: getattr(app, "diag_path", None) for key, app in self.applications.items()}
+        return {key: path for key, path in paths.items() if path}
 
     def flush_eeproms(self) -> None:
         for image in self.images.values():

@@ -29,6 +29,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", help="give the plant this cranecat.sim scenario's tilt profile and sensor faults")
     parser.add_argument("--controller", default="cranecat", choices=("cranecat", "seed"),
                         help="input firmware variant as in cranecat sim: cranecat = complementary filter, seed = MA-32")
+    parser.add_argument("--no-diag-pty", action="store_true",
+                        help="do not give the firmware's diag serial ports a pseudo-terminal each "
+                             "(default: one per slave, path printed as 'cranecat-emu diag KEY PATH')")
+    parser.add_argument("--diag-link-dir", type=Path, metavar="DIR",
+                        help="also link DIR/<slave key> to each diag pty (a stable path across restarts)")
     parser.add_argument("-v", "--verbose", action="store_true", help="log every frame to stderr")
 
 
@@ -48,8 +53,11 @@ def run(args: argparse.Namespace) -> int:
             app = "loopback"
     if args.eeprom_dir is not None:
         args.eeprom_dir.mkdir(parents=True, exist_ok=True)
+    if args.diag_link_dir is not None:
+        args.diag_link_dir.mkdir(parents=True, exist_ok=True)
     setup = PlantSetup(seed=args.seed, params_path=args.plant_params, scenario=args.scenario,
-                       controller=args.controller)
+                       controller=args.controller, diag_pty=not args.no_diag_pty,
+                       diag_link_dir=str(args.diag_link_dir) if args.diag_link_dir else None)
     try:
         emulated = build_segment(app=app, strict=args.al_mode == "strict",
                                  sii_paths={"output_slave": args.sii_output, "input_slave": args.sii_input},

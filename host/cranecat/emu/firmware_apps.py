@@ -46,17 +46,38 @@ def _load_scenario(name: str, controller: str):
 
 class _FirmwareApp:
     slave_class = FirmwareInputSlave
+    key = "input_slave"
 
     def __init__(self, world: PlantWorld):
         self.world = world
         self.slave = None
         self._published = 0
         self.last: dict = {}
+        self.diag = None            # DiagPty: the firmware's serial port, once booted
+
+    @property
+    def diag_path(self) -> str | None:
+        """Where `cranecat diag --port` reaches this slave's firmware (None: no pty)."""
+        return self.diag.path if self.diag is not None else None
 
     def _boot(self, pdi) -> None:
         self.slave = self.slave_class(self.world.variant, pdi.memory)
         self._prepare(self.slave)
+        setup = self.world.setup
+        if setup.diag_pty:
+            from pathlib import Path
+
+            from .diag_pty import DiagPty
+            self.slave.enable_diag()
+            link = Path(setup.diag_link_dir) / self.key if setup.diag_link_dir else None
+            if self.diag is not None:
+                self.diag.close()
+            self.diag = DiagPty(self.slave.diag_read, self.slave.diag_write, link=link)
         self.slave.begin()
+
+    def _pump_diag(self) -> None:
+        if self.diag is not None:
+            self.diag.pump()
 
     def _prepare(self, slave) -> None:
         pass
@@ -69,6 +90,9 @@ class _FirmwareApp:
             pdi.write_inputs(bytes(pdi.memory[INPUTS_ADDR:INPUTS_ADDR + size]))
 
     def close(self) -> None:
+        if self.diag is not None:
+            self.diag.close()
+            self.diag = None
         if self.slave is not None:
             self.slave.close()
 
@@ -82,6 +106,7 @@ class _FirmwareApp:
 
 class FirmwareOutputApp(_FirmwareApp):
     slave_class = FirmwareOutputSlave
+    key = "output_slave"
 
     def __init__(self, world: PlantWorld):
         super().__init__(world)
@@ -96,6 +121,7 @@ class FirmwareOutputApp(_FirmwareApp):
         self.slave.run_until(now_s)
         self.world.ticks = self.slave.ticks()
         self._publish(pdi)
+        self._pump_diag()
 
     def device_fault(self, device: str, fault: str, on: bool) -> None:
         kind = self._fault(device, fault)
@@ -128,6 +154,7 @@ class FirmwareInputApp(_FirmwareApp):
         world.drive.sense(self.slave, now_s)
         world.drive.run_input(self.slave, now_s)
         self._publish(pdi)
+        self._pump_diag()
 
     def device_fault(self, device: str, fault: str, on: bool) -> None:
         kind = self._fault(device, fault)

@@ -29,7 +29,7 @@ FIRMWARE = REPO_ROOT / "firmware"
 SHIM_DIR = FIRMWARE / "hostsim"
 OUT_DIR = REPO_ROOT / "build" / "hostsim"
 BUILD_COMMAND = "tools/env.sh python -m cranecat.emu.firmware_lib"
-ABI_VERSION = 1
+ABI_VERSION = 2
 # Input-slave builds: the cranecat complementary filter (default) and the seed's MA-32
 # (platformio.ini env input_slave_ma32).
 VARIANT_DEFINES = {"complementary": [], "ma32": ["-DCC_TILT_FILTER_MA32"]}
@@ -155,6 +155,9 @@ def _declare(lib: ctypes.CDLL) -> None:
         "ccs_attach_esc_memory": ([p, c.c_void_p, c.c_uint32], None),
         "ccs_store_zero": ([p, c.POINTER(c.c_int32)], c.c_int),
         "ccs_begin": ([p], None),
+        "ccs_enable_diag": ([p], None),
+        "ccs_diag_read": ([p, u8p, c.c_uint32], c.c_uint32),
+        "ccs_diag_write": ([p, c.c_char_p, c.c_uint32], c.c_uint32),
         "ccs_now_ns": ([p], c.c_uint64),
         "ccs_run_until_ns": ([p, c.c_uint64], c.c_uint32),
         "ccs_stall_until_ns": ([p, c.c_uint64], None),

@@ -22,6 +22,7 @@ PLANT_STEP_S = 0.001              # plant integration and sensor update period
 # The boards power up before the master starts: by then every sensor (ToF: init,
 # calibration, first range) has been read and published.
 BOOT_S = 0.5
+DIAG_CHUNK = 256                  # bytes per ccs_diag_read call
 
 # Device numbers of ccs_set_fault (firmware/hostsim/hostsim.cpp).
 INPUT_DEVICES = {"enc1": 0, "enc2": 1, "enc3": 2, "tof": 3, "imu": 4, "mux": 5}
@@ -62,6 +63,26 @@ class FirmwareSlave:
     def begin(self) -> None:
         self.lib.ccs_begin(self.handle)
         self._started = True
+
+    # the firmware's diag serial port (docs/diag-protocol.md)
+    def enable_diag(self) -> None:
+        """Give the firmware its diag channel on a host serial port; before begin()."""
+        self.lib.ccs_enable_diag(self.handle)
+        self._diag_buf = (ctypes.c_uint8 * DIAG_CHUNK)()
+
+    def diag_read(self) -> bytes:
+        """What the firmware wrote to its serial port since the last call."""
+        out = bytearray()
+        while True:
+            n = self.lib.ccs_diag_read(self.handle, self._diag_buf, DIAG_CHUNK)
+            out += bytes(self._diag_buf[:n])
+            if n < DIAG_CHUNK:
+                return bytes(out)
+
+    def diag_write(self, data: bytes) -> None:
+        """Bytes arriving on the firmware's serial port; what does not fit its RX buffer is
+        lost, as on a UART."""
+        self.lib.ccs_diag_write(self.handle, data, len(data))
 
     def run_until(self, t_s: float) -> int:
         """Run the firmware loop until its clock reaches t_s (firmware time)."""

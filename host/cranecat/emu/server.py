@@ -21,6 +21,9 @@ from .apps import PdiPort
 from .build import EmulatedSegment
 from .frame import ETHERTYPE_ECAT, SOURCE_MAC_RETURNED
 
+DIAG_PREFIX = "cranecat-emu diag"     # "cranecat-emu diag <slave key> <pty path> ..."
+
+
 class ControlSocketError(OSError):
     """The --control socket could not be created."""
 
@@ -97,8 +100,13 @@ class EmulatorServer:
             print(f"cranecat-emu: running without real-time priority ({exc})", file=sys.stderr)
 
     def _announce_ready(self) -> None:
+        # The diag ptys are in the ready line (diag_<key>=PATH) for whoever waits for it, and
+        # on a line each after it for people.
+        ports = self.emu.diag_ports()
         line = f"cranecat-emu ready iface={self.options.iface} slaves={len(self.segment.slaves)} pid={os.getpid()}"
+        line += "".join(f" diag_{key}={path}" for key, path in ports.items())
         print(line, flush=True)
+        self._print_diag_ports()
         if self.options.ready_file:
             tmp = Path(self.options.ready_file + ".tmp")
             tmp.write_text(f"ready {self.options.iface} {len(self.segment.slaves)} {os.getpid()}\n")
@@ -122,6 +130,7 @@ class EmulatorServer:
             self._loop(sock, wake, listener)
         finally:
             self.emu.flush_eeproms()
+            self.emu.close_applications()
             sock.close()
             self._close_control(listener)
             if self.options.ready_file and os.path.exists(self.options.ready_file):
@@ -195,6 +204,11 @@ class EmulatorServer:
         """After `restart-apps`: the fresh firmware models count time from now."""
         self._app_epoch_s = time.monotonic()
         self._step_applications(self._app_epoch_s)
+        self._print_diag_ports()
+
+    def _print_diag_ports(self) -> None:
+        for key, path in self.emu.diag_ports().items():
+            print(f"{DIAG_PREFIX} {key} {path}  (cranecat diag --port {path})", flush=True)
 
     def _step_applications(self, now_s: float) -> None:
         self.segment.refresh(now_s)        # the firmware must see a watchdog that expired

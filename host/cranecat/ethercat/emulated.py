@@ -30,6 +30,8 @@ class EmulatorProcess:
     control_path: str
     stderr_path: str
     extra_args: list[str] = field(default_factory=list)
+    #: slave key -> pty of its firmware's diag serial port (`cranecat diag --port`)
+    diag_ports: dict[str, str] = field(default_factory=dict)
 
     @property
     def iface(self) -> str:
@@ -88,6 +90,16 @@ def _wait_ready(proc: subprocess.Popen, timeout_s: float) -> str:
         sel.close()
 
 
+def diag_ports(ready_line: str) -> dict[str, str]:
+    """Slave key -> diag pty, from the ready line's `diag_<key>=PATH` fields."""
+    ports = {}
+    for token in ready_line.split()[2:]:
+        name, _, value = token.partition("=")
+        if name.startswith("diag_") and value:
+            ports[name[len("diag_"):]] = value
+    return ports
+
+
 def _stop(proc: subprocess.Popen, timeout_s: float = 5.0) -> None:
     if proc.poll() is not None:
         return
@@ -113,9 +125,10 @@ def running_emulator(segment: VethSegment, extra_args: Sequence[str] = (),
     emu = EmulatorProcess(segment, proc, control, stderr_path, list(extra_args))
     try:
         try:
-            _wait_ready(proc, ready_timeout_s)
+            announced = _wait_ready(proc, ready_timeout_s)
         except EmulatorError as exc:
             raise EmulatorError(f"{exc}; emulator stderr:\n{emu.stderr_tail()}") from None
+        emu.diag_ports = diag_ports(announced)
         yield emu
     finally:
         _stop(proc)
