@@ -9,6 +9,9 @@ the ESC's SyncManager, as the LAN9252 does at the end of a PDI write.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
+from .diag_pty import DiagPty
 from .firmware_slaves import (FAULT_ABSENT, FAULT_NACK, INPUT_DEVICES, INPUTS_ADDR, PLANT_STEP_S, FirmwareInputSlave,
                               FirmwareOutputSlave, PlantDrive)
 
@@ -53,7 +56,7 @@ class _FirmwareApp:
         self.slave = None
         self._published = 0
         self.last: dict = {}
-        self.diag = None            # DiagPty: the firmware's serial port, once booted
+        self.diag: DiagPty | None = None     # the firmware's serial port, once booted
 
     @property
     def diag_path(self) -> str | None:
@@ -63,17 +66,19 @@ class _FirmwareApp:
     def _boot(self, pdi) -> None:
         self.slave = self.slave_class(self.world.variant, pdi.memory)
         self._prepare(self.slave)
-        setup = self.world.setup
-        if setup.diag_pty:
-            from pathlib import Path
-
-            from .diag_pty import DiagPty
-            self.slave.enable_diag()
-            link = Path(setup.diag_link_dir) / self.key if setup.diag_link_dir else None
-            if self.diag is not None:
-                self.diag.close()
-            self.diag = DiagPty(self.slave.diag_read, self.slave.diag_write, link=link)
+        self._open_diag(self.slave)
         self.slave.begin()
+
+    def _open_diag(self, slave) -> None:
+        """The firmware's diag channel on a pty (before begin: the ID line is its first)."""
+        setup = self.world.setup
+        if not setup.diag_pty:
+            return
+        slave.enable_diag()
+        link = Path(setup.diag_link_dir) / self.key if setup.diag_link_dir else None
+        if self.diag is not None:
+            self.diag.close()
+        self.diag = DiagPty(slave.diag_read, slave.diag_write, link=link)
 
     def _pump_diag(self) -> None:
         if self.diag is not None:
