@@ -10,6 +10,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -114,3 +115,13 @@ def test_rate_request_changes_the_firmware_val_rate(emulator, tmp_path):
         steady = stamps[len(stamps) // 2:]
         rows[hz] = (steady[-1] - steady[0]) / max(1, len(steady) - 1)
     assert rows[25] == pytest.approx(40, abs=8) and rows[5] == pytest.approx(200, abs=30), rows
+
+
+def test_no_diag_pty_and_stable_links(make_emulator, tmp_path):
+    assert make_emulator("--no-diag-pty").diag_ports == {}
+    links = tmp_path / "diag"
+    emu = make_emulator("--diag-link-dir", str(links))
+    for key, path in emu.diag_ports.items():
+        assert (links / key).resolve() == Path(path).resolve()
+    r = _diag("--port", str(links / "input_slave"), "--identify", "--json")
+    assert r.returncode == 0 and json.loads(r.stdout)["identity"]["dev"] == "input_slave"
