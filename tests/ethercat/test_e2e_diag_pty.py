@@ -64,6 +64,7 @@ def test_emulator_announces_one_pty_per_firmware(emulator):
 def test_diag_once_json_shows_what_the_input_pdo_carries(make_emulator):
     emu = make_emulator("--scenario", "heave")          # a moving tilt: every sample differs
     bus = open_bus(emu, period_s=0.001, watchdog_ms=100)
+    snaps = []
     try:
         bus.config()
         bus.request_op()
@@ -71,33 +72,35 @@ def test_diag_once_json_shows_what_the_input_pdo_carries(make_emulator):
         recorder.start()
         try:
             time.sleep(0.5)
-            r = _diag("--port", emu.diag_ports["input_slave"], "--once", "--json")
-            time.sleep(0.2)
+            # The master cycles faster than the sensor loop, so it sees (nearly) every sample;
+            # on a loaded host it may miss the one a VAL line shows: ask up to three times.
+            for _ in range(3):
+                r = _diag("--port", emu.diag_ports["input_slave"], "--once", "--json")
+                assert r.returncode == 0, r.stderr
+                snaps.append(json.loads(r.stdout))
+                time.sleep(0.2)
+                if snaps[-1]["values"]["sample_counter"] in recorder.by_sample:
+                    break
         finally:
             recorder.stop.set()
             recorder.join(5)
     finally:
         bus.close()
-    assert r.returncode == 0, r.stderr
-    snap = json.loads(r.stdout)
+    snap = snaps[-1]
     assert snap["device"] == "input_slave"
     assert snap["counters"]["bad_checksum"] == 0 and snap["counters"]["malformed"] == 0
     values = snap["values"]
     sample = values["sample_counter"]
     assert len(recorder.by_sample) > 100
-    # The master cycles faster than the sensor loop, so it saw (nearly) every sample; the VAL
-    # line's sample is one of them, or a neighbour of one (within one sample).
-    match = next((recorder.by_sample[s] for s in (sample, sample - 1, sample + 1) if s in recorder.by_sample), None)
-    assert match is not None, (sample, min(recorder.by_sample), max(recorder.by_sample))
-    exact = match["sample_counter"] == sample
+    assert sample in recorder.by_sample, (sample, min(recorder.by_sample), max(recorder.by_sample))
+    match = recorder.by_sample[sample]
     for name, value in match.items():
         if name not in values:
             continue                                      # bit sub-fields travel in their word
         got = values[name]
         if isinstance(value, float):
-            tolerance = 0.5e-4 if exact else 0.05         # 4 decimals on the wire; one sample of motion
-            assert abs(got - value) <= tolerance + 1e-6 * abs(value), (name, got, value, exact)
-        elif name in ("health", "enc1_errors", "tof_errors", "imu_errors", "bus_clears"):
+            assert abs(got - value) <= 0.5e-4 + 1e-6 * abs(value), (name, got, value)   # 4 decimals on the wire
+        else:
             assert got == value, name
     assert values["tilt_deg"] != recorder.by_sample[min(recorder.by_sample)]["tilt_deg"]   # it moved
 
