@@ -112,3 +112,22 @@ def test_plain_scan_json_has_identities_states_and_the_verdict(emulator):
         ("CRANECAT_OUTPUT", "0x0CC00002", None), ("CRANECAT_INPUT", "0x0CC00001", None)]
     assert all(s["state"] in ("INIT", "PREOP") and s["sii"].startswith("EEPROM 32 kbit") for s in result["slaves"])
     assert all("detail" not in s for s in result["slaves"])
+
+
+def test_eeprom_decode_and_dump_read_a_live_slave_through_its_end_marker(emulator):
+    image = (REPO / "esi" / "generated" / "CRANECAT_INPUT.bin").read_bytes()
+    r = _cli(emulator, "eeprom", "decode", "--iface", emulator.iface, "--slave", "2", "--json")
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr
+    live = json.loads(r.stdout)
+    from cranecat.esi.sii_report import report
+
+    want = report(image)
+    assert live["source"] == f"slave 2 (CRANECAT_INPUT) on {emulator.iface}"
+    assert {k: live[k] for k in want if k != "bytes"} == {k: v for k, v in want.items() if k != "bytes"}
+    end = 2 * want["end_word"] + 2
+    assert live["bytes"] == end                          # read up to and including the end marker
+    r = _cli(emulator, "eeprom", "dump", "--iface", emulator.iface, "--slave", "2")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == f"slave 2 (CRANECAT_INPUT) on {emulator.iface}: {end} bytes"
+    assert lines[1].startswith("0x0000: 0380 6E00 00FF 00FF 0000 0000 0000 0022")
