@@ -6,6 +6,8 @@ import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import pysoem
+
 from cranecat.cli.scan import _print_detail
 from cranecat.ethercat.slaveinfo import mapping_problems, read_esc_info, read_od, read_sii_info
 
@@ -49,6 +51,9 @@ class FakeSlave:
         struct.pack_into("<IHBBHBBB", self.mem, 0x0600, 14, 2, 0, 7, 0x1000, 0, 2, 1)
         struct.pack_into("<IHBBHBBB", self.mem, 0x0610, 36, 54, 0, 7, 0x1200, 0, 1, 1)
 
+    def sdo_read(self, index, sub):
+        raise pysoem.SdoError(2, index, sub, 0x06020000, "object does not exist")
+
     def eeprom_read(self, word):
         self.reads += 1
         return self.image[2 * word:2 * word + 4]
@@ -91,7 +96,7 @@ def test_ports_counters_and_dc_come_from_the_registers():
 
 
 def test_no_mailbox_slave_is_not_asked_for_its_object_dictionary(capsys):
-    slave = FakeSlave(IMAGE, od=RuntimeError("must not be called"))
+    slave = FakeSlave(IMAGE, od=AssertionError("must not be called"))
     info = _info(slave)
     read_od(info, slave)
     assert info.od is None and info.mailbox == "no mailbox" and info.notes == []
@@ -124,7 +129,7 @@ def test_coe_slave_lists_its_object_dictionary(capsys):
 
 
 def test_object_dictionary_error_is_a_note():
-    slave = FakeSlave(_with_coe_mailbox(IMAGE), od=OSError("SDO info: abort 0x06010000"))
+    slave = FakeSlave(_with_coe_mailbox(IMAGE), od=pysoem.SdoInfoError("SDO info: abort 0x06010000"))
     info = _info(slave)
     read_od(info, slave)
     assert info.od is None and info.notes == [
@@ -154,12 +159,12 @@ class NoSdoInfoSlave(FakeSlave):
 
     def sdo_read(self, index, sub):
         if (index, sub) not in self.OBJECTS:
-            raise OSError("SDO abort 0x06020000 (object does not exist)")
+            raise pysoem.SdoError(2, index, sub, 0x06020000, "object does not exist")
         return self.OBJECTS[(index, sub)]
 
 
 def test_without_sdo_information_the_standard_objects_are_read_by_upload(capsys):
-    slave = NoSdoInfoSlave(_with_coe_mailbox(IMAGE), od=OSError("SDO info not supported"))
+    slave = NoSdoInfoSlave(_with_coe_mailbox(IMAGE), od=pysoem.SdoInfoError("SDO info not supported"))
     info = _info(slave)
     read_od(info, slave)
     assert info.od is None

@@ -166,6 +166,7 @@ def _image_for_inspect(args: argparse.Namespace) -> tuple[bytes, str]:
     from cranecat.ethercat import eeprom as sii_io
     from cranecat.ethercat.pysoem_bus import PysoemBus
     from cranecat.ethercat.siiscan import read_to_end
+    from cranecat.ethercat.slaveinfo import read_errors
 
     bus = PysoemBus(args.iface)
     try:
@@ -177,8 +178,8 @@ def _image_for_inspect(args: argparse.Namespace) -> tuple[bytes, str]:
         nbytes = getattr(args, "nbytes", None)
         data = sii_io.read_sii(slave, nbytes) if nbytes else read_to_end(slave)
         return data, f"slave {args.slave} ({found[args.slave - 1].name}) on {args.iface}"
-    except EtherCatError as exc:
-        raise DeviceIOError(str(exc)) from None
+    except (EtherCatError, *read_errors()) as exc:
+        raise DeviceIOError(f"reading the SII of slave {args.slave} on {args.iface} failed: {exc}") from None
     finally:
         bus.close()
 

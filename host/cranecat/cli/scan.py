@@ -55,10 +55,12 @@ def run(args: argparse.Namespace) -> int:
 
 def collect(bus, args: argparse.Namespace) -> dict:
     """Scan the segment; a JSON-ready dict of what was found and how it differs from the YAML."""
+    import pysoem
+
     from cranecat.ethercat import expected_segment
     from cranecat.ethercat.segment import identity_problems, size_problems
     from cranecat.ethercat.siiscan import read_summary
-    from cranecat.ethercat.slaveinfo import mapping_problems, read_esc_info, read_sii_info
+    from cranecat.ethercat.slaveinfo import mapping_problems, read_errors, read_esc_info, read_sii_info
 
     expected = expected_segment()
     found = bus.scan()
@@ -68,7 +70,7 @@ def collect(bus, args: argparse.Namespace) -> dict:
         if not args.no_sii:
             try:
                 summaries[s.position] = read_summary(bus.slave(s.position)).describe()
-            except Exception as exc:  # a broken SII is a finding, not a crash
+            except read_errors() as exc:  # a broken SII is a finding, not a crash
                 summaries[s.position] = f"SII unreadable: {exc}"
         if detail:
             infos[s.position] = read_sii_info(bus.slave(s.position), s.position)
@@ -78,7 +80,7 @@ def collect(bus, args: argparse.Namespace) -> dict:
         try:
             found = bus.map_pdos()
             mapped = True
-        except Exception as exc:
+        except (*read_errors(), pysoem.ConfigMapError) as exc:
             problems.append(f"PDO mapping failed: {exc}")
         problems += size_problems(expected, found)
     by_position = {e.position: e for e in expected}

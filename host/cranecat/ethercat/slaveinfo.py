@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field
 from cranecat.esi import sii
 from cranecat.esi.sii_report import FMMU_NAMES, SM_TYPE_NAMES, mailbox_protocols, type_name
 
+from .errors import EtherCatError
 from .siiscan import read_to_end
 from .states import state_name
 
@@ -37,6 +38,14 @@ FEATURE_DC_64BIT = 0x0008
 PORT_KINDS = {0: "not implemented", 1: "not configured", 2: "EBUS", 3: "MII"}
 REG_TIMEOUT_US = 20_000
 MAILBOX_COE = 0x04
+
+
+def read_errors() -> tuple[type[BaseException], ...]:
+    """What a read from a slave can fail with: such a failure is a finding of the scan."""
+    import pysoem
+
+    return (EtherCatError, sii.SiiError, struct.error, pysoem.SdoError, pysoem.SdoInfoError,
+            pysoem.MailboxError, pysoem.PacketError, pysoem.WkcError, pysoem.EepromError)
 
 
 @dataclass
@@ -258,7 +267,7 @@ def read_standard_objects(info: SlaveInfo, slave) -> None:
     for index, sub, name, kind in STANDARD_OBJECTS:
         try:
             raw = bytes(slave.sdo_read(index, sub))
-        except Exception:           # abort (object absent) or mailbox error: not listed
+        except read_errors():       # abort (object absent) or mailbox error: not listed
             continue
         if kind == "u32":
             value = f"0x{int.from_bytes(raw[:4].ljust(4, bytes(1)), 'little'):08X}"
@@ -274,7 +283,7 @@ def read_od(info: SlaveInfo, slave) -> None:
         return
     try:
         objects = slave.od
-    except Exception as exc:       # SDO-info is optional in CoE: a finding, not a crash
+    except read_errors() as exc:   # SDO-info is optional in CoE: a finding, not a crash
         info.notes.append(f"no SDO information ({exc}); standard objects read by SDO upload")
         read_standard_objects(info, slave)
         return
@@ -296,7 +305,7 @@ def read_sii_info(slave, position: int) -> tuple[SlaveInfo, sii.SiiImage | None]
     image = None
     try:
         image = sii.parse(read_to_end(slave))
-    except Exception as exc:   # a broken SII is a finding, not a crash
+    except read_errors() as exc:   # a broken SII is a finding, not a crash
         info.notes.append(f"SII unreadable: {exc}")
     if image is not None:
         rx_off, rx_size, tx_off, tx_size = image.standard_mailbox
@@ -312,7 +321,7 @@ def read_esc_info(info: SlaveInfo, slave, image: sii.SiiImage | None, *, mapped:
     info.state, info.al_status_code = slave.state, slave.al_status
     try:
         read_registers(info, slave, image)
-    except Exception as exc:
+    except read_errors() as exc:
         info.notes.append(f"ESC registers unreadable: {exc}")
         return
     if mapped and image is not None:
