@@ -8,7 +8,7 @@ Per rate and variant: the period between cycle starts (p50 / p99 / p99.9 / max),
 (a start more than one period late), the frame round trip, and the master's own work per
 cycle (encode, SOEM calls, decode, controller, log: the cycle minus sleep and frame). The
 variants:
-  full  cranecat.sim.loop.run_loop with the cranecat controller on the thesis path
+  full  cranecat.session.loop.run_loop with the cranecat controller on the thesis path
   bare  the same EtherCatIO exchange, constant outputs, nothing else
 so `full / bare` of the own cost per cycle is the cost the control step adds, and the period
 figures show whether that cost disturbs the pacing. RT: SCHED_FIFO for the master and the
@@ -71,7 +71,7 @@ def run_variant(emu, variant: str, period_s: float, seconds: float) -> dict:
     from cranecat.ethercat import BusConfig
     from cranecat.ethercat.io import ethercat_io
     from cranecat.sim import scenarios
-    from cranecat.sim.loop import run_loop
+    from cranecat.session.loop import run_loop
 
     options = BusConfig(period_s=period_s, watchdog_ms=max(50.0, 5000 * period_s))
     with ethercat_io(emu.iface, options, netns=emu.segment.namespace, pace=False) as io:
@@ -95,9 +95,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="SCHED_FIFO priority of the master (emulator: PRIO-1); 0 = normal scheduling")
     args = p.parse_args(argv)
 
-    from cranecat.ethercat.emulated import emulated_segment
-    from cranecat.ethercat.netns import namespace_support
-    from cranecat.ethercat.realtime import fifo_priority, set_fifo
+    from cranecat.sandbox.emulator import emulated_segment
+    from cranecat.netns import namespace_support
+    from cranecat.realtime import fifo_priority, set_fifo
 
     reason = namespace_support()
     if reason:

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from cranecat.cli.main import CliError
+from cranecat.cli.paths import output_file
 
 
 def register(subparsers, summary: str) -> None:
@@ -40,12 +41,20 @@ def register(subparsers, summary: str) -> None:
 
 
 class _ProgressBar:
+    """A live bar on a terminal; in a log (stderr not a terminal) one line when done, no '\\r'."""
+
     def __init__(self, label: str, enabled: bool):
         self.label = label
         self.enabled = enabled
+        self.live = sys.stderr.isatty()
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled:
+            return
+        if not self.live:
+            if done >= total:
+                sys.stderr.write(f"{self.label}: {done}/{total} B\n")
+                sys.stderr.flush()
             return
         width = 30
         filled = width * done // max(total, 1)
@@ -67,8 +76,12 @@ def _expected_for(position: int):
 def run(args: argparse.Namespace) -> int:
     from cranecat.ethercat import EtherCatError
     from cranecat.ethercat import eeprom as sii
-    from cranecat.ethercat.pysoem_bus import PysoemBus
+    from cranecat.ethercat.bus import open_bus
 
+    if args.slave < 1:
+        raise CliError(f"--slave must be 1 or more (1 = first slave after the master), got {args.slave}")
+    if args.action == "read" and args.file is not None:
+        output_file(args.file, "image file")
     position = args.slave - 1
     expected = _expected_for(position)
     image = None
@@ -93,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
             for line in problems:
                 print(f"warning (--force): {line}")
 
-    bus = PysoemBus(args.iface)
+    bus = open_bus("pysoem", args.iface)
     try:
         bus.open()
         found = bus.scan()
@@ -109,8 +122,10 @@ def run(args: argparse.Namespace) -> int:
                 args.file.write_bytes(data)
                 print(f"saved {len(data)} bytes to {args.file}")
             return 0
+        assert image is not None          # write and verify loaded it above
         if args.action == "write":
-            current = None if getattr(args, "full", False) else sii.read_sii(slave, len(image), _ProgressBar("compare", show))
+            current = (None if getattr(args, "full", False)
+                       else sii.read_sii(slave, len(image), _ProgressBar("compare", show)))
             count = sii.write_sii(slave, image, _ProgressBar("write", show), current=current)
             print(f"wrote {count} word(s)")
         diffs = sii.verify_sii(slave, image, _ProgressBar("verify", show))

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from cranecat.cli.main import CliError
+from cranecat.errors import EXIT_BUS
 
 
 def register(subparsers, summary: str) -> None:
@@ -29,28 +29,22 @@ def register(subparsers, summary: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cranecat.ethercat import EtherCatError
-    from cranecat.ethercat.pysoem_bus import PysoemBus
+    from cranecat.errors import InputError
+    from cranecat.ethercat.bus import open_bus
 
     if args.show_map and args.no_map:
-        raise CliError("--map and --no-map exclude each other", 2)
-    bus = PysoemBus(args.iface)
+        raise InputError("--map and --no-map exclude each other")
+    bus = open_bus("pysoem", args.iface)
+    bus.open()              # InterfaceError (exit 1) goes to main()
     try:
-        bus.open()
-    except EtherCatError as exc:
-        raise CliError(str(exc), 2) from None
-    try:
-        try:
-            result = collect(bus, args)
-        except EtherCatError as exc:
-            raise CliError(str(exc), 1) from None
+        result = collect(bus, args)      # NoSlavesError (exit 3) goes to main()
     finally:
         bus.close()
     if args.json:
         print(json.dumps(result, indent=2))
     else:
         print_text(result)
-    return 1 if result["problems"] else 0
+    return EXIT_BUS if result["problems"] else 0
 
 
 def collect(bus, args: argparse.Namespace) -> dict:

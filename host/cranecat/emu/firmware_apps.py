@@ -10,6 +10,7 @@ the ESC's SyncManager, as the LAN9252 does at the end of a PDI write.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from .diag_pty import DiagPty
 from .firmware_slaves import (FAULT_ABSENT, FAULT_NACK, INPUT_DEVICES, INPUTS_ADDR, PLANT_STEP_S, FirmwareInputSlave,
@@ -48,12 +49,12 @@ def _load_scenario(name: str, controller: str):
 
 
 class _FirmwareApp:
-    slave_class = FirmwareInputSlave
+    slave_class: type[FirmwareInputSlave] | type[FirmwareOutputSlave] = FirmwareInputSlave
     key = "input_slave"
 
     def __init__(self, world: PlantWorld):
         self.world = world
-        self.slave = None
+        self.slave: Any = None          # the slave_class instance once booted
         self._published = 0
         self.last: dict = {}
         self.diag: DiagPty | None = None     # the firmware's serial port, once booted

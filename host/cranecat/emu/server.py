@@ -6,6 +6,7 @@ the ESC model needs no locks and a frame always sees a consistent process image.
 """
 from __future__ import annotations
 
+from cranecat.errors import DeviceIOError
 import gc
 import os
 import selectors
@@ -24,7 +25,7 @@ from .frame import ETHERTYPE_ECAT, SOURCE_MAC_RETURNED
 DIAG_PREFIX = "cranecat-emu diag"     # "cranecat-emu diag <slave key> <pty path> ..."
 
 
-class ControlSocketError(OSError):
+class ControlSocketError(DeviceIOError, OSError):
     """The --control socket could not be created."""
 
 
@@ -162,7 +163,7 @@ class EmulatorServer:
                     self._serve_frames(sock)
                 elif key.data == "signals":
                     self._drain(wake)
-                elif key.data == "control":
+                elif key.data == "control" and listener is not None:
                     self._serve_control(listener)
             self._handle_signals()
             now = time.monotonic()

@@ -1,19 +1,21 @@
 """The control loop, independent of what is on the other side of the PDOs.
 
-run_loop only sees PDO records through a SlaveIO: cranecat.sim.firmware_io.FirmwareIO (plant +
-the slaves' firmware built for the host),
-the EtherCAT bus in `cranecat run`. The heartbeat is incremented here, every cycle.
+run_loop only sees PDO records through a SlaveIO: cranecat.sim.firmware_io.FirmwareIO (the
+plant and the slaves' firmware built for the host) in `cranecat sim`,
+cranecat.ethercat.io.EtherCatIO (the bus) in `cranecat run` and `demo`. It imports neither
+the plant nor the bus. The heartbeat is incremented here, every cycle.
 """
 from __future__ import annotations
 
 import math
-from typing import Callable, Protocol
+from typing import TYPE_CHECKING, Callable, Protocol
 
 from cranecat.control.base import Controller
 from cranecat.kinematics import crane_to_frame_xyz, forward_xyz
+from cranecat.sim.log import CycleLog
 
-from .log import CycleLog
-from .scenarios import Scenario
+if TYPE_CHECKING:
+    from cranecat.sim.scenarios import Scenario
 
 SERVO_KEYS = ("servo_slew", "servo_jib", "servo_rotator", "servo_boom", "servo_claw", "servo_telescope")
 
