@@ -95,7 +95,7 @@ def test_reordered_sii_is_one_line_per_moved_entry(make_emulator, tmp_path):
     image.write_bytes(sii.encode(segment, changed))
     emu = make_emulator("--sii-input", str(image))
     r = _cli(emu, "scan", "--iface", emu.iface, "--map")
-    assert r.returncode == 1, r.stdout[-3000:] + r.stderr
+    assert r.returncode == 3, r.stdout[-3000:] + r.stderr      # a mismatch is a bus fault
     lines = [ln.strip() for ln in r.stdout.split("MISMATCH against esi/slaves.yaml:")[1].splitlines() if ln.strip()]
     assert lines == [
         "- slave 2 (CRANECAT_INPUT): inputs entry 'encoder1_rad' sits at 8.0, the host codec reads it at 4.0",

@@ -177,24 +177,24 @@ def _image_for_inspect(args: argparse.Namespace) -> tuple[bytes, str]:
             raise DeviceIOError(f"cannot read image {args.file}: {exc.strerror}") from None
     if args.slave is None:
         raise InputError(f"eeprom {args.action} --iface needs --slave N")
-    from cranecat.ethercat import EtherCatError
     from cranecat.ethercat import eeprom as sii_io
-    from cranecat.ethercat.pysoem_bus import PysoemBus
+    from cranecat.ethercat.bus import open_bus
     from cranecat.ethercat.siiscan import read_to_end
     from cranecat.ethercat.slaveinfo import read_errors
 
-    bus = PysoemBus(args.iface)
+    bus = open_bus("pysoem", args.iface)
+    bus.open()                  # InterfaceError (exit 1) goes to main()
     try:
-        bus.open()
-        found = bus.scan()
+        found = bus.scan()      # NoSlavesError (exit 3) goes to main()
         if not 1 <= args.slave <= len(found):
             raise DeviceIOError(f"no slave {args.slave} on {args.iface}: {len(found)} slave(s) found")
         slave = bus.slave(args.slave - 1)
         nbytes = getattr(args, "nbytes", None)
-        data = sii_io.read_sii(slave, nbytes) if nbytes else read_to_end(slave)
+        try:
+            data = sii_io.read_sii(slave, nbytes) if nbytes else read_to_end(slave)
+        except read_errors() as exc:
+            raise DeviceIOError(f"reading the SII of slave {args.slave} on {args.iface} failed: {exc}") from None
         return data, f"slave {args.slave} ({found[args.slave - 1].name}) on {args.iface}"
-    except (EtherCatError, *read_errors()) as exc:
-        raise DeviceIOError(f"reading the SII of slave {args.slave} on {args.iface} failed: {exc}") from None
     finally:
         bus.close()
 
