@@ -36,7 +36,7 @@ def _codec_entries(key: str, direction: str):
 
 
 def test_scan_map_json_lists_every_yaml_entry_at_the_codec_offset(emulator):
-    r = _cli(emulator, "scan", "--iface", emulator.iface, "--map", "--json")
+    r = _cli(emulator, "scan", "--iface", emulator.iface, "--segment", "bench", "--map", "--json")
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr
     result = json.loads(r.stdout)
     assert result["problems"] == [] and result["mapped"] is True
@@ -72,7 +72,7 @@ def test_scan_map_json_lists_every_yaml_entry_at_the_codec_offset(emulator):
 
 
 def test_scan_map_text_names_the_offsets(emulator):
-    r = _cli(emulator, "scan", "--iface", emulator.iface, "--map", "--sdo")
+    r = _cli(emulator, "scan", "--iface", emulator.iface, "--segment", "bench", "--map", "--sdo")
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr
     out = r.stdout
     # Process image: outputs 0..15 (14 B + 2 B), the input slave's inputs after the output slave's 20 B.
@@ -94,7 +94,7 @@ def test_reordered_sii_is_one_line_per_moved_entry(make_emulator, tmp_path):
     image = tmp_path / "swapped.bin"
     image.write_bytes(sii.encode(segment, changed))
     emu = make_emulator("--sii-input", str(image))
-    r = _cli(emu, "scan", "--iface", emu.iface, "--map")
+    r = _cli(emu, "scan", "--iface", emu.iface, "--segment", "bench", "--map")
     assert r.returncode == 3, r.stdout[-3000:] + r.stderr      # a mismatch is a bus fault
     lines = [ln.strip() for ln in r.stdout.split("MISMATCH against esi/slaves.yaml:")[1].splitlines() if ln.strip()]
     assert lines == [
@@ -104,7 +104,7 @@ def test_reordered_sii_is_one_line_per_moved_entry(make_emulator, tmp_path):
 
 
 def test_plain_scan_json_has_identities_states_and_the_verdict(emulator):
-    r = _cli(emulator, "scan", "--iface", emulator.iface, "--no-map", "--json")
+    r = _cli(emulator, "scan", "--iface", emulator.iface, "--segment", "bench", "--no-map", "--json")
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr
     result = json.loads(r.stdout)
     assert result["mapped"] is False and result["matches"] is True
@@ -131,3 +131,22 @@ def test_eeprom_decode_and_dump_read_a_live_slave_through_its_end_marker(emulato
     lines = r.stdout.splitlines()
     assert lines[0] == f"slave 2 (CRANECAT_INPUT) on {emulator.iface}: {end} bytes"
     assert lines[1].startswith("0x0000: 0380 6E00 00FF 00FF 0000 0000 0000 0022")
+
+
+def test_crane_bus_scan_lists_the_el3255_object_dictionary(make_emulator):
+    emu = make_emulator("--segment", "crane")
+    r = _cli(emu, "scan", "--iface", emu.iface, "--map", "--sdo", "--json")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr
+    result = json.loads(r.stdout)
+    details = {s["name"]: s["detail"] for s in result["slaves"]}
+    assert list(details) == ["EK1818", "EL3255", "CRANECAT_OUTPUT", "CRANECAT_INPUT"]
+    el = details["EL3255"]
+    assert el["has_coe"] and el["mailbox"].startswith("CoE out 0x1000+128")
+    objects = {o["index"]: o for o in el["od"]}
+    assert {0x1000, 0x1018} <= set(objects)
+    assert [s["name"] for s in objects[0x1018]["subentries"][1:5]] == ["Vendor ID", "Product code", "Revision",
+                                                                       "Serial number"]
+    assert all(details[k]["od"] is None and details[k]["mailbox"] == "no mailbox"
+               for k in ("EK1818", "CRANECAT_OUTPUT", "CRANECAT_INPUT"))
+    # our slaves' entries still sit where the host codec reads them, after the box's bytes
+    assert result["problems"] == [] and result["source"] == "esi/segment.yaml"

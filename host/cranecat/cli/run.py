@@ -12,15 +12,25 @@ from cranecat.cli.summary import DEFAULT_MAX_BUS_ERRORS, check_bus_faults, print
 
 def register(subparsers, summary: str) -> None:
     p = subparsers.add_parser(
-        "run", help=summary, description=summary + ". Checks the segment against esi/slaves.yaml, "
-        "goes to OP and runs the controller every period; logs like `cranecat sim`.")
+        "run", help=summary, description=summary + ". Checks the bus against esi/segment.yaml "
+        "(the crane: Beckhoff control box EK1818 + EL3255, then the output and the input slave; "
+        "--segment bench: only our two slaves), goes to OP and runs the controller every period; "
+        "the operator is the control box (selectors, joysticks, buttons; lamps red while a selector "
+        "is on, green otherwise); logs like `cranecat sim`.")
     p.add_argument("--iface", required=True, help="network interface of the EtherCAT segment")
     p.add_argument("--mode", choices=["manual", "auto", "path"], default="path",
                    help="manual: joystick to valves; auto: Cartesian joystick (with --heave and no "
                         "joystick: hold a point while the frame tilts); path: the thesis path (default)")
     p.add_argument("--heave", action="store_true", help="heave (tilt) compensation on")
+    p.add_argument("--segment", choices=["crane", "bench"], default="crane",
+                   help="crane (default): all four slaves of esi/segment.yaml; bench: the two cranecat "
+                        "slaves without the control box")
+    p.add_argument("--operator", choices=["box", "gamepad", "script"], default=None,
+                   help="who drives: box = the control box on the bus (default on the crane); gamepad = "
+                        "a Linux joystick standing in for it (--joystick, default /dev/input/js0); "
+                        "script = the mode's scripted operator (default on the bench)")
     p.add_argument("--joystick", metavar="DEVICE",
-                   help="Linux joystick device (e.g. /dev/input/js0); default: scripted operator")
+                   help="Linux joystick device for --operator gamepad (e.g. /dev/input/js0)")
     p.add_argument("--controller", choices=["cranecat", "seed"], default="cranecat",
                    help="cranecat (improved) or seed (the PLC's logic) controller")
     p.add_argument("--period-ms", type=float, default=10.0, help="cycle period (default 10 ms, like the seed PLC)")
@@ -72,6 +82,8 @@ def validate(args: argparse.Namespace) -> None:
         raise CliError(f"joystick device {args.joystick} does not exist", 1)
     if args.out is not None:
         output_dir(args.out)
+    if getattr(args, "operator", None) == "box" and getattr(args, "segment", "crane") == "bench":
+        raise CliError("--operator box needs --segment crane (the bench has no control box)", 2)
 
 
 def report(result, transport: str, max_bus_errors: int) -> int:
@@ -92,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
         args.iface, mode=args.mode, heave=args.heave, period_s=args.period_ms / 1000.0,
         controller=args.controller, config_file=args.config, duration_s=args.duration,
         watchdog_ms=args.watchdog_ms, joystick=args.joystick, netns=args.netns, out_dir=args.out,
-        rt_priority=args.rt_priority,
+        rt_priority=args.rt_priority, segment=args.segment,
+        operator=args.operator or ("gamepad" if args.joystick else None),
         progress=progress_printer(f"{args.mode}{' + heave' if args.heave else ''} on {args.iface}"),
     )
     return report(result, f"EtherCAT on {args.iface}", args.max_bus_errors)

@@ -1,4 +1,5 @@
-"""`cranecat scan --iface IF`: the slaves on a segment, compared with esi/slaves.yaml.
+"""`cranecat scan --iface IF`: the slaves on a segment, compared with the crane's bus
+(esi/segment.yaml) or, with --segment bench, the two-slave bench (esi/slaves.yaml).
 
 `--map` adds what SOEM's `slaveinfo -map` shows: SM and FMMU set-up, every mapped PDO entry
 at its byte.bit offset in the process image, DC support, port links and the ESC error
@@ -19,6 +20,9 @@ def register(subparsers, summary: str) -> None:
     p.add_argument("--no-map", action="store_true",
                    help="only enumerate (config_init); skip PDO mapping, which takes the slaves to SAFEOP")
     p.add_argument("--no-sii", action="store_true", help="skip reading the SII category summary")
+    p.add_argument("--segment", choices=("crane", "bench"), default="crane",
+                   help="crane (default): compare with every position of esi/segment.yaml (control box "
+                        "first); bench: only our two slaves of esi/slaves.yaml")
     p.add_argument("--map", action="store_true", dest="show_map",
                    help="show SM / FMMU set-up, every mapped PDO entry with its process-image offset, "
                         "DC, port links and ESC error counters (0x0300..0x0313)")
@@ -30,14 +34,16 @@ def register(subparsers, summary: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from cranecat.errors import InputError
+    from cranecat.ethercat import expected_segment
     from cranecat.ethercat.bus import open_bus
 
     if args.show_map and args.no_map:
         raise InputError("--map and --no-map exclude each other")
-    bus = open_bus("pysoem", args.iface)
+    expected = expected_segment(args.segment)
+    bus = open_bus("pysoem", args.iface, expected=expected)
     bus.open()              # InterfaceError (exit 1) goes to main()
     try:
-        result = collect(bus, args)      # NoSlavesError (exit 3) goes to main()
+        result = collect(bus, args, expected)      # NoSlavesError (exit 3) goes to main()
     finally:
         bus.close()
     if args.json:
@@ -47,16 +53,14 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_BUS if result["problems"] else 0
 
 
-def collect(bus, args: argparse.Namespace) -> dict:
+def collect(bus, args: argparse.Namespace, expected) -> dict:
     """Scan the segment; a JSON-ready dict of what was found and how it differs from the YAML."""
     import pysoem
 
-    from cranecat.ethercat import expected_segment
-    from cranecat.ethercat.segment import identity_problems, size_problems
+    from cranecat.ethercat.segment import bench_hint, identity_problems, size_problems, source_of
     from cranecat.ethercat.siiscan import read_summary
     from cranecat.ethercat.slaveinfo import mapping_problems, read_errors, read_esc_info, read_sii_info
 
-    expected = expected_segment()
     found = bus.scan()
     detail = args.show_map or args.sdo
     summaries, infos = {}, {}
@@ -103,8 +107,9 @@ def collect(bus, args: argparse.Namespace) -> dict:
             if args.show_map and mapped and exp is not None:
                 problems += mapping_problems(f"slave {s.soem_index} ({exp.name})", exp.key, info)
         slaves.append(entry)
-    return {"iface": bus.iface, "slaves": slaves, "mapped": mapped, "problems": problems,
-            "matches": not problems}
+    return {"iface": bus.iface, "source": source_of(expected), "slaves": slaves, "mapped": mapped,
+            "problems": problems, "matches": not problems,
+            "hint": bench_hint(expected, found) if problems else ""}
 
 
 def _state(code: int) -> str:
@@ -134,15 +139,17 @@ def print_text(result: dict) -> None:
             print(f"    YAML      {y['key']} = {y['name']} (inputs {y['input_bytes']} B, "
                   f"outputs {y['output_bytes']} B)")
         else:
-            print("    YAML      not in esi/slaves.yaml")
+            print(f"    YAML      not in {result['source']}")
         if "detail" in s:
             _print_detail(s["detail"])
     if result["problems"]:
-        print("MISMATCH against esi/slaves.yaml:")
+        print(f"MISMATCH against {result['source']}:")
         for line in result["problems"]:
             print(f"  - {line}")
+        if result["hint"]:
+            print(result["hint"])
     else:
-        print("segment matches esi/slaves.yaml")
+        print(f"segment matches {result['source']}")
 
 
 def _print_detail(d: dict) -> None:

@@ -1,8 +1,9 @@
 """Run-time control of a running emulator over a UNIX stream socket: one command line in,
 one reply line out ("ok ..." / "error ...").
 
-    unplug N | plug N [reset] | drop-replies N | status | restart-apps
+    unplug N | pull N | plug N [reset] | drop-replies N | status | restart-apps
     device-fault KEY DEVICE absent|nack on|off     (firmware apps: an I2C device of slave KEY)
+    box [SIGNAL VALUE] | sdo KEY                   (the crane's control box)
 """
 from __future__ import annotations
 
@@ -29,6 +30,9 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
         if verb == "unplug" and len(args) == 1:
             segment.unplug(int(args[0]))
             return f"ok unplugged {int(args[0])}"
+        if verb == "pull" and len(args) == 1:
+            segment.pull(int(args[0]))
+            return f"ok pulled {int(args[0])}"
         if verb == "plug" and len(args) in (1, 2) and (len(args) == 1 or args[1] == "reset"):
             segment.plug(int(args[0]), reset=len(args) == 2)
             return f"ok plugged {int(args[0])}{' reset' if len(args) == 2 else ''}"
@@ -40,6 +44,18 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
             if after_restart is not None:
                 after_restart()
             return "ok applications restarted"
+        if verb == "box" and len(args) in (0, 2):
+            if emulated.box is None:
+                return "error no control box in this segment (--segment bench)"
+            if args:
+                emulated.box.set(args[0], args[1])
+            return "ok box " + emulated.box.summary()
+        if verb == "sdo" and len(args) == 1:
+            app = emulated.applications.get(args[0])
+            sdo, mailbox = getattr(app, "sdo", None), getattr(app, "mailbox", None)
+            if sdo is None or mailbox is None:
+                return f"error {args[0]!r} has no CoE mailbox"
+            return f"ok {args[0]} {sdo.counters.summary()} mbx_received={mailbox.counters.received}"
         if verb == "device-fault" and len(args) == 4 and args[3] in ("on", "off"):
             app = emulated.applications.get(args[0])
             inject = getattr(app, "device_fault", None)
@@ -56,14 +72,14 @@ def execute(emulated: "EmulatedSegment", line: str, after_restart: Callable[[], 
             return "ok " + " | ".join([counters] + [describe(emulated, n) for n in range(len(segment.slaves))])
     except ValueError as exc:
         return f"error {exc}"
-    return (f"error unknown command {line.strip()!r} (unplug N, plug N [reset], drop-replies N, status,"
-            " restart-apps, device-fault KEY DEVICE absent|nack on|off)")
+    return (f"error unknown command {line.strip()!r} (unplug N, pull N, plug N [reset], drop-replies N, status,"
+            " restart-apps, device-fault KEY DEVICE absent|nack on|off, box [SIGNAL VALUE], sdo KEY)")
 
 
 def describe(emulated: "EmulatedSegment", position: int) -> str:
     segment = emulated.segment
     esc = segment.slaves[position]
-    linked = segment.break_before is None or position < segment.break_before
+    linked = (segment.break_before is None or position < segment.break_before) and position not in segment.pulled
     state = esc.al.al
     text = (f"pos={position} key={esc.key} state=0x{state.status_byte:02x}"
             f"({al_mod.STATE_NAMES.get(state.state, '?')}) alcode=0x{state.code:04x}"

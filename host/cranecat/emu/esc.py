@@ -17,7 +17,7 @@ from .fmmu import TYPE_READ, TYPE_WRITE, Fmmu, copy_bits
 from cranecat.esi.sii import SiiImage, header_crc_ok
 
 from .sii import SM_TYPE_INPUTS, SM_TYPE_OUTPUTS, EepromImage, ProcessDataSm, process_data_sm, read_sii
-from .syncmanager import SmConfig, SyncManager
+from .syncmanager import STATUS_MAILBOX_FULL, SmConfig, SyncManager
 from .watchdog import ProcessDataWatchdog, watchdog_period_s
 
 CMD_LRD, CMD_LWR, CMD_LRW = 10, 11, 12
@@ -80,6 +80,7 @@ class Esc:
         self.sms = [None] * reg.LAN9252_SMS
         self.active_sms = []
         self.fmmus = []
+        self.output_sm_deactivated = False
         self._t0 = self.clock()
         self._publish_al()
         self.refresh(self.clock())
@@ -130,14 +131,17 @@ class Esc:
         end = address + len(data)
         if address < reg.REGISTER_AREA_SIZE:
             self._write_registers(address, data[:reg.REGISTER_AREA_SIZE - address])
-        if end <= reg.PROCESS_RAM_START:
-            return True
-        ram_start = max(address, reg.PROCESS_RAM_START)
-        ram_end = min(end, reg.MEMORY_SIZE)              # beyond 0xFFFF: writes vanish
-        self.mem[ram_start:ram_end] = data[ram_start - address:ram_end - address]
+        if end > reg.PROCESS_RAM_START:
+            ram_start = max(address, reg.PROCESS_RAM_START)
+            ram_end = min(end, reg.MEMORY_SIZE)              # beyond 0xFFFF: writes vanish
+            self.mem[ram_start:ram_end] = data[ram_start - address:ram_end - address]
+        # An SM may also sit in the register area (ET1200 digital outputs at 0x0F00).
         accepted = True
         for sm in self.active_sms:
             if sm.overlaps(address, len(data)):
+                if self.output_sm_deactivated and sm.config.ecat_writes and not sm.config.mailbox:
+                    accepted = False
+                    continue
                 ok, completed = sm.ecat_write(address, data)
                 accepted &= ok
                 if completed and sm.config.triggers_watchdog:
@@ -169,6 +173,8 @@ class Esc:
         now = self.clock()
         if _overlaps(start, end, reg.AL_CONTROL, reg.AL_CONTROL + 2):
             self.al.request(struct.unpack_from("<H", self.mem, reg.AL_CONTROL)[0])
+            if not self.al.al.error:
+                self.output_sm_deactivated = False
             self._publish_al()
         if _overlaps(start, end, reg.RX_ERROR_COUNTERS, reg.RX_ERROR_COUNTERS_END):
             self.mem[reg.RX_ERROR_COUNTERS:reg.RX_ERROR_COUNTERS_END] = bytes(
@@ -326,7 +332,13 @@ class Esc:
         ticks, = struct.unpack_from("<H", self.mem, reg.WD_TIME_PD)
         armed = any(sm.config.triggers_watchdog and sm.config.ecat_writes for sm in self.active_sms)
         if self.watchdog.update(now_s, watchdog_period_s(divider, ticks), armed):
+            was = self.al.al.state
             self.al.local_error(al_mod.SAFEOP, al_mod.SYNC_MANAGER_WATCHDOG)
+            if self.al.al.state != was:
+                # The slave stack deactivates the output SM (PDI control 0x0807 + 8n bit 0) on
+                # its way down: master writes are refused and no longer count in the WKC
+                # until the error is acknowledged (ETG.1000.6).
+                self.output_sm_deactivated = True
             self._publish_al()
         self.mem[reg.WD_STATUS_PD] = 1 if self.watchdog.status_ok else 0
         self.mem[reg.WD_COUNTER_PD] = self.watchdog.expiry_count
@@ -380,6 +392,33 @@ class Esc:
         expected = self.sii_inputs
         if expected is not None:                       # SM not configured yet: plain RAM
             self.mem[expected.start:expected.start + len(data)] = data
+
+    def _mailbox_sm(self, master_writes: bool) -> SyncManager | None:
+        return next((sm for sm in self.active_sms
+                     if sm.config.mailbox and sm.config.ecat_writes == master_writes), None)
+
+    def pdi_read_mailbox(self) -> bytes | None:
+        """A complete request the master wrote into the mailbox-out SM (SM0); None if none."""
+        sm = self._mailbox_sm(True)
+        if sm is None or not sm.status & STATUS_MAILBOX_FULL:
+            return None
+        data = sm.pdi_read()
+        self.mem[reg.SM_BASE + reg.SM_SIZE * sm.index + 5] = sm.status
+        return data
+
+    def pdi_write_mailbox(self, data: bytes) -> bool:
+        """Put a response into the mailbox-in SM (SM1); False while the master has not read the last one."""
+        sm = self._mailbox_sm(False)
+        if sm is None or sm.status & STATUS_MAILBOX_FULL or len(data) > sm.config.length:
+            return False
+        sm.pdi_write(data)
+        self.mem[reg.SM_BASE + reg.SM_SIZE * sm.index + 5] = sm.status
+        return True
+
+    @property
+    def mailbox_in_size(self) -> int:
+        sm = self._mailbox_sm(False)
+        return sm.config.length if sm is not None else 0
 
     @property
     def output_size(self) -> int:
