@@ -5,8 +5,8 @@ Mega a TCA9548A at 0x70 with three AS5600 at 0x36 behind channels 1..3 plus an M
 0x68. The VL53L0X (0x29) is absent in the main Mega run (the input slave must flag it and
 carry on) and modelled in one run of its own.
 
-The Uno's AvrTwiBus (polled register-level master) had never talked to a device that
-acknowledges before these tests; the Mega's TwoWireBus (Wire, interrupt driven) neither.
+Both boards drive the TWI with AvrTwiBus (polled register-level master); the harness
+clocks every byte at the rate TWBR sets (400 kHz).
 Figures are printed as `[figure] ...` lines (run with -s).
 """
 from __future__ import annotations
@@ -181,8 +181,8 @@ def test_pca9685_reset_is_detected_and_reinitialised(pca_run):
 
 
 def test_avr_twi_bus_cost_figure(pca_run):
-    """I2C share of the Uno's loop with a chip that answers (simavr 1.6 clocks a TWI bit
-    at 1 us whatever TWBR says, i.e. ~2.5x faster than the 400 kHz bus)."""
+    """I2C share of the Uno's loop with a chip that answers (real 400 kHz byte timing),
+    and its worst iteration across OP entry, a PCA9685 reset and OP -> SAFEOP: < 2 ms."""
     rep = pca_run.report
     loop = rep["loop"]
     sta = [s for s in pca_run.stas if s.ms < T_PCA_RESET][-1].fields
@@ -191,7 +191,26 @@ def test_avr_twi_bus_cost_figure(pca_run):
           f"({rep['i2c_models']['wbytes']} bytes written, {rep['i2c_models']['rbytes']} read), "
           f"loop {loop['rate_hz']:.0f} Hz, STA i2c_us {sta['i2c_us']} per iteration "
           f"({sta['i2c_pct']}%), max iteration {loop['interval_us']['max']:.0f} us")
-    assert loop["interval_us"]["max"] < 10_000
+    assert loop["interval_us"]["max"] < 2000, loop
+
+
+def test_output_slave_iterations_within_2ms_across_state_changes(sim):
+    """Every supervision change in one run: OP with a live heartbeat, heartbeat frozen and
+    back, SM watchdog expired and back, OP -> SAFEOP -> OP, a PCA9685 reset. Each change
+    writes six neutral / commanded counts and reports EVT / ESC lines; no iteration may
+    exceed the 2 ms budget."""
+    hb = f"hb=0x{OUT_ADDR:04X}:10"
+    at = PCA_SCENARIO[:4] + ("1000:hb=off", f"1300:{hb}", "1600:wd=0", "1800:wd=1",
+                             "2100:al=0x04", "2400:al=0x08", "2700:pca=reset")
+    run = sim.run("output_slave", SIM_MS, "lan9252", at=at, extra=("--i2c", "pca9685"))
+    loop = run.report["loop"]
+    ev = [(e.ms, e.fields["src"], e.fields["state"]) for e in run.events]
+    assert ("heartbeat" in {s for _m, s, _st in ev}) and ("watchdog" in {s for _m, s, _st in ev}), ev
+    print(f"[figure] simavr output_slave, state changes (heartbeat, watchdog, SAFEOP, PCA "
+          f"reset): iteration p50 {loop['interval_us']['p50']:.0f} us, p99 "
+          f"{loop['interval_us']['p99']:.0f} us, max {loop['interval_us']['max']:.0f} us "
+          f"(long iterations end at {loop['long_end_ms']} ms)")
+    assert loop["interval_us"]["max"] < 2000, (loop["interval_us"], loop["long_end_ms"])
 
 
 # ----------------------------------------------------------------------------- input slave
@@ -269,7 +288,8 @@ def test_input_slave_encoders_and_imu_through_the_mux(mega_runs):
     assert tx1["encoder3_rad"] > 0                 # 4000 -> 100 went forward through 0
     assert (tx1["enc1_ok"], tx1["enc2_ok"], tx1["enc3_ok"], tx1["imu_ok"], tx1["tof_ok"]) == \
         (1, 1, 1, 1, 0), tx1
-    assert tx1["sample_counter"] > tx0["sample_counter"] + 500, (tx0, tx1)
+    # >= 200 sets/s over the 1600 ms between the two runs (real 400 kHz byte timing)
+    assert tx1["sample_counter"] > tx0["sample_counter"] + 320, (tx0, tx1)
     assert tx1["enc1_errors"] == 0 and tx1["enc3_errors"] == 0, tx1
     assert tx1["enc2_errors"] > 0, tx1            # the outage was counted ...
 
@@ -307,8 +327,7 @@ def test_input_slave_i2c_rate_figure(mega_runs):
           f"{rep['i2c_models']['rbytes']} bytes read; STA i2c_us {sta['i2c_us']} "
           f"({sta['i2c_pct']}%), worst_us {sta['worst_us']}; iterations > 2 ms: "
           f"{loop['over_2ms']}, p99 {loop['interval_us']['p99']:.0f} us, max "
-          f"{loop['interval_us']['max']:.0f} us (simavr 1.6 TWI: 9 us per byte, the 400 kHz "
-          f"bus takes 22.5)")
+          f"{loop['interval_us']['max']:.0f} us (real 400 kHz byte timing)")
     assert loop["rate_hz"] > 200 and per_it > 1
 
 
@@ -391,3 +410,29 @@ def test_raw_simavr_twi_breaks_the_polled_master(sim):
     assert [e.fields["state"] for e in raw.events if e.fields["src"] == "pca"][:1] == ["fail"]
     assert fixed.report["i2c_models"]["pca9685"]["prescale"] == PRESCALE
     assert not [e for e in fixed.events if e.fields["src"] == "pca"]
+
+
+def test_twi_bytes_take_the_time_twbr_sets(sim):
+    """Real byte timing: at TWBR 12 (400 kHz at 16 MHz) one SCL period is 40 cycles, a byte
+    9 periods (22.5 us); simavr alone clocks every byte in 9 us. The same boot (PCA9685
+    init, then channel writes) spends ~2.5x the bus time per transaction with real timing."""
+    real = sim.run("output_slave", SIM_MS, "none", extra=("--i2c", "pca9685"))
+    fast = sim.run("output_slave", SIM_MS, "none", extra=("--i2c", "pca9685", "--twi-timing",
+                                                         "simavr"))
+    assert real.report["i2c"]["timing"] == "real" and fast.report["i2c"]["timing"] == "simavr"
+    assert real.report["i2c"]["scl_cycles"] == 40, real.report["i2c"]
+    assert real.report["i2c"]["bytes_timed"] > 100, real.report["i2c"]
+    assert fast.report["i2c"]["bytes_timed"] == 0, fast.report["i2c"]
+
+    # the 400 kHz floor: 9 SCL periods of 2.5 us per address / data byte (START, STOP extra)
+    def floor_us(run):
+        i2c, pca = run.report["i2c"], run.report["i2c_models"]["pca9685"]
+        byte_count = pca["wbytes"] + pca["rbytes"] + i2c["starts"]
+        return 9 * 2.5 * byte_count / i2c["transactions"]
+
+    r_us, f_us = real.report["i2c"]["transaction_us"], fast.report["i2c"]["transaction_us"]
+    print(f"[figure] simavr TWI timing, output_slave + PCA9685: {r_us:.1f} us START..STOP per "
+          f"transaction with real 400 kHz timing (bus floor {floor_us(real):.1f} us), "
+          f"{f_us:.1f} us with simavr's 9 us bytes")
+    assert floor_us(real) <= r_us < 1.5 * floor_us(real), (r_us, real.report["i2c"])
+    assert f_us < floor_us(fast), (f_us, fast.report["i2c"])
