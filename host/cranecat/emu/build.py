@@ -79,9 +79,22 @@ class EmulatedSegment:
     def restart_applications(self) -> None:
         """Freshly booted firmware and plant (initial pose, firmware time 0); the box keeps
         what the operator set, its script starts over."""
+        self.close_applications()
         self.applications = _applications(self.devices, self.app_kind, self.plant_setup, self.box, self.segment)
         if self.box is not None and self.box_script is not None:
             self.box.load_script(self.box_script)
+
+    def close_applications(self) -> None:
+        """Release what the applications hold (firmware instances, diag ptys)."""
+        for app in self.applications.values():
+            close = getattr(app, "close", None)
+            if close is not None:
+                close()
+
+    def diag_ports(self) -> dict[str, str]:
+        """Slave key -> the pty of its firmware's diag serial port (booted firmware only)."""
+        paths = {key: getattr(app, "diag_path", None) for key, app in self.applications.items()}
+        return {key: path for key, path in paths.items() if path}
 
     def flush_eeproms(self) -> None:
         for image in self.images.values():

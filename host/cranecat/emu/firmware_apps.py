@@ -9,8 +9,10 @@ the ESC's SyncManager, as the LAN9252 does at the end of a PDI write.
 """
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
+from .diag_pty import DiagPty
 from .firmware_slaves import (FAULT_ABSENT, FAULT_NACK, INPUT_DEVICES, INPUTS_ADDR, PLANT_STEP_S, FirmwareInputSlave,
                               FirmwareOutputSlave, PlantDrive)
 
@@ -48,17 +50,40 @@ def _load_scenario(name: str, controller: str):
 
 class _FirmwareApp:
     slave_class: type[FirmwareInputSlave] | type[FirmwareOutputSlave] = FirmwareInputSlave
+    key = "input_slave"
 
     def __init__(self, world: PlantWorld):
         self.world = world
         self.slave: Any = None          # the slave_class instance once booted
         self._published = 0
         self.last: dict = {}
+        self.diag: DiagPty | None = None     # the firmware's serial port, once booted
+
+    @property
+    def diag_path(self) -> str | None:
+        """Where `cranecat diag --port` reaches this slave's firmware (None: no pty)."""
+        return self.diag.path if self.diag is not None else None
 
     def _boot(self, pdi) -> None:
         self.slave = self.slave_class(self.world.variant, pdi.memory)
         self._prepare(self.slave)
+        self._open_diag(self.slave)
         self.slave.begin()
+
+    def _open_diag(self, slave) -> None:
+        """The firmware's diag channel on a pty (before begin: the ID line is its first)."""
+        setup = self.world.setup
+        if not setup.diag_pty:
+            return
+        slave.enable_diag()
+        link = Path(setup.diag_link_dir) / self.key if setup.diag_link_dir else None
+        if self.diag is not None:
+            self.diag.close()
+        self.diag = DiagPty(slave.diag_read, slave.diag_write, link=link)
+
+    def _pump_diag(self) -> None:
+        if self.diag is not None:
+            self.diag.pump()
 
     def _prepare(self, slave) -> None:
         pass
@@ -71,6 +96,9 @@ class _FirmwareApp:
             pdi.write_inputs(bytes(pdi.memory[INPUTS_ADDR:INPUTS_ADDR + size]))
 
     def close(self) -> None:
+        if self.diag is not None:
+            self.diag.close()
+            self.diag = None
         if self.slave is not None:
             self.slave.close()
 
@@ -84,6 +112,7 @@ class _FirmwareApp:
 
 class FirmwareOutputApp(_FirmwareApp):
     slave_class = FirmwareOutputSlave
+    key = "output_slave"
 
     def __init__(self, world: PlantWorld):
         super().__init__(world)
@@ -98,6 +127,7 @@ class FirmwareOutputApp(_FirmwareApp):
         self.slave.run_until(now_s)
         self.world.ticks = self.slave.ticks()
         self._publish(pdi)
+        self._pump_diag()
 
     def device_fault(self, device: str, fault: str, on: bool) -> None:
         kind = self._fault(device, fault)
@@ -130,6 +160,7 @@ class FirmwareInputApp(_FirmwareApp):
         world.drive.sense(self.slave, now_s)
         world.drive.run_input(self.slave, now_s)
         self._publish(pdi)
+        self._pump_diag()
 
     def device_fault(self, device: str, fault: str, on: bool) -> None:
         kind = self._fault(device, fault)
