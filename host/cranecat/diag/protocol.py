@@ -17,6 +17,7 @@ MAX_RATE_HZ = 50
 
 _KEY_RE = re.compile(r"[a-z0-9_]+\Z")
 _TAG_RE = re.compile(r"[A-Z][A-Z0-9]{0,7}\Z")
+_UPPER_HEX = b"0123456789ABCDEF"
 
 
 class LineError(InputError, ValueError):
@@ -83,9 +84,8 @@ def parse_line(raw: bytes) -> Line:
         raise LineError("truncated", "no '*HH' checksum at the end")
     body = line[1:star]
     digits = line[star + 1:]
-    if any(d not in b"0123456789ABCDEF" for d in digits):
-        # The protocol fixes two upper-case digits (as NMEA 0183): 'ab' is not a checksum.
-        raise LineError("bad_checksum", "checksum is not two upper-case hex digits")
+    if not all(b in _UPPER_HEX for b in digits):       # the spec: two upper-case hex digits
+        raise LineError("bad_checksum", f"checksum {digits!r} is not two upper-case hex digits")
     want = int(digits.decode("ascii"), 16)
     if checksum(body) != want:
         raise LineError("bad_checksum", f"checksum {want:02X}, computed {checksum(body):02X}")
