@@ -13,8 +13,9 @@ def test_sim_json_and_files(tmp_path, capsys):
     assert set(summary["task_error"]["max_m"]) == {"x", "y", "z", "overall"}
     assert summary["task_error"]["max_m"]["overall"] < 0.01
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["path_cranecat.csv", "path_cranecat_cartesian.png", "path_cranecat_joints.png",
-                     "path_cranecat_summary.json", "path_cranecat_theta.png"]
+    assert names == ["path_cranecat.csv", "path_cranecat.mcap", "path_cranecat_cartesian.png",
+                     "path_cranecat_joints.png", "path_cranecat_summary.json", "path_cranecat_theta.png",
+                     "path_cranecat_valves.png"]
     header = (tmp_path / "path_cranecat.csv").read_text().splitlines()[0].split(",")
     assert header[:3] == ["t", "mode", "sensors_ok"]
     assert len((tmp_path / "path_cranecat.csv").read_text().splitlines()) == 502

@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 
 from cranecat.cli.main import CliError
+from cranecat.hmi.station import add_arguments as add_station_arguments
 
 DEFAULT_OUT = Path("out/demo")
 SCENARIO = "heave"
@@ -26,6 +27,7 @@ def register(subparsers, summary: str) -> None:
     p.add_argument("--sim", action="store_true", help="skip the EtherCAT stack: in-process simulation only")
     p.add_argument("--rt-priority", type=int, default=40, metavar="PRIO",
                    help="SCHED_FIFO priority of master (PRIO) and emulator (PRIO-1), default 40; 0 = normal")
+    add_station_arguments(p, "OUT/heave_CONTROLLER.mcap")
     p.set_defaults(func=run)
 
 
@@ -41,12 +43,19 @@ def run_simulation(args: argparse.Namespace, why: str) -> int:
     from .run import progress_printer
 
     print(f"cranecat demo: {why}; running the in-process simulation (cranecat sim) instead.")
-    result = simulate(SCENARIO, args.controller, dt=args.period_ms / 1000.0, duration_s=args.duration,
-                      progress=progress_printer("simulation"))
+    with _station(args) as hooks:
+        result = simulate(SCENARIO, args.controller, dt=args.period_ms / 1000.0, duration_s=args.duration,
+                          progress=progress_printer("simulation"), hooks=hooks, realtime=args.hmi)
     files = write_files(result.log, result.scenario,
                         {**result.summary, "transport": "in-process simulation"}, args.out)
     _report(result.summary, None, files, args.out)
     return 0
+
+
+def _station(args: argparse.Namespace):
+    from cranecat.hmi.station import operator_station, record_path
+
+    return operator_station(args, record_path(args, args.out / f"{SCENARIO}_{args.controller}.mcap"), "demo")
 
 
 def _report(summary: dict, bus, files: list[Path], out: Path) -> None:
@@ -97,10 +106,11 @@ def run(args: argparse.Namespace) -> int:
                     print("cranecat demo: no SCHED_FIFO for the emulator (permission); normal scheduling")
             print(f"cranecat demo: namespace {emu.segment.namespace}, emulator pid {emu.process.pid} on "
                   f"{emu.segment.emulator_iface}, SOEM master on {emu.iface}, period {args.period_ms:g} ms")
-            result = run_session(emu.iface, mode="auto", heave=True, period_s=period_s,
-                                 controller=args.controller, duration_s=args.duration,
-                                 netns=emu.segment.namespace, out_dir=args.out, rt_priority=args.rt_priority,
-                                 progress=progress_printer("heave scenario over EtherCAT"))
+            with _station(args) as hooks:
+                result = run_session(emu.iface, mode="auto", heave=True, period_s=period_s,
+                                     controller=args.controller, duration_s=args.duration,
+                                     netns=emu.segment.namespace, out_dir=args.out, rt_priority=args.rt_priority,
+                                     progress=progress_printer("heave scenario over EtherCAT"), hooks=hooks)
     except NamespaceError as exc:
         return run_simulation(args, f"cannot create a network namespace ({exc})")
     except (EmulatorError, EtherCatError) as exc:

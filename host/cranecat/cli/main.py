@@ -10,6 +10,8 @@ import argparse
 import importlib
 import sys
 
+from cranecat.errors import CranecatError
+
 # (module, one-line summary) — modules are imported lazily so a broken optional
 # dependency of one command does not take the whole CLI down.
 COMMANDS = [
@@ -21,6 +23,7 @@ COMMANDS = [
     ("run", "run the control loop on a real (or emulated) EtherCAT segment"),
     ("diag", "live diagnostics of a slave over its USB serial port"),
     ("demo", "hardware-free crane session: emulated segment + real master + plant"),
+    ("log", "summary, CSV and plots of a recorded run (MCAP)"),
 ]
 
 
@@ -63,6 +66,9 @@ def main(argv: list[str] | None = None) -> int:
     except CliError as exc:
         print(f"cranecat: error: {exc}", file=sys.stderr)
         return exc.code
+    except CranecatError as exc:
+        print(f"cranecat: error: {exc}", file=sys.stderr)
+        return exc.exit_code
     except KeyboardInterrupt:
         print("cranecat: interrupted", file=sys.stderr)
         return 130

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from cranecat.cli.main import CliError
+from cranecat.hmi.station import add_arguments as add_station_arguments
 
 
 def register(subparsers, summary: str) -> None:
@@ -29,6 +30,7 @@ def register(subparsers, summary: str) -> None:
     p.add_argument("--rt-priority", type=int, default=0, metavar="PRIO",
                    help="run the master at SCHED_FIFO priority PRIO (1..99, needs root); 0 = normal (default)")
     p.add_argument("--netns", metavar="NAME", help=argparse.SUPPRESS)  # master socket in a namespace (demo/tests)
+    add_station_arguments(p, "OUT/run_MODE_CONTROLLER.mcap, OUT = --out or out/run")
     p.set_defaults(func=run)
 
 
@@ -73,13 +75,18 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--rt-priority must be 0 (off) or 1..99", 2)
     if args.watchdog_ms < 3 * args.period_ms:
         raise CliError(f"--watchdog-ms must be at least 3 periods ({3 * args.period_ms:g} ms)", 2)
+    from cranecat.hmi.station import operator_station, record_path
+
+    recording = record_path(args, (args.out or Path("out/run")) / f"run_{args.mode}_{args.controller}.mcap")
     try:
-        result = run_session(
-            args.iface, mode=args.mode, heave=args.heave, period_s=args.period_ms / 1000.0,
-            controller=args.controller, duration_s=args.duration, watchdog_ms=args.watchdog_ms,
-            joystick=args.joystick, netns=args.netns, out_dir=args.out, rt_priority=args.rt_priority,
-            progress=progress_printer(f"{args.mode}{' + heave' if args.heave else ''} on {args.iface}"),
-        )
+        with operator_station(args, recording, f"run on {args.iface}") as hooks:
+            result = run_session(
+                args.iface, mode=args.mode, heave=args.heave, period_s=args.period_ms / 1000.0,
+                controller=args.controller, duration_s=args.duration, watchdog_ms=args.watchdog_ms,
+                joystick=args.joystick, netns=args.netns, out_dir=args.out, rt_priority=args.rt_priority,
+                progress=progress_printer(f"{args.mode}{' + heave' if args.heave else ''} on {args.iface}"),
+                hooks=hooks,
+            )
     except EtherCatError as exc:
         raise CliError(str(exc), 1) from None
     except OSError as exc:  # joystick device

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from cranecat.cli.main import CliError
+from cranecat.hmi.station import add_arguments as add_station_arguments
 
 DT_CHOICES = (0.01, 0.001)
 
@@ -26,6 +27,9 @@ def register(subparsers, summary: str) -> None:
     p.add_argument("--seed", type=int, default=0, help="plant noise seed (default 0)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+    p.add_argument("--realtime", action="store_true",
+                   help="one cycle per period of wall-clock time (implied by --hmi)")
+    add_station_arguments(p, "OUT/SCENARIO_CONTROLLER.mcap")
     p.set_defaults(func=run)
 
 
@@ -50,6 +54,7 @@ LONG_RUN_S = 10.0     # simulated seconds above which progress is shown
 
 def run(args) -> int:
     from cranecat.control import ConfigError
+    from cranecat.hmi.station import operator_station, record_path
     from cranecat.plant import PlantParamsError
     from cranecat.sim.plots import write_plots
     from cranecat.sim.runner import simulate
@@ -62,13 +67,14 @@ def run(args) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise CliError(f"cannot create output directory {args.out}: {exc.strerror}") from exc
+    stem = f"{args.scenario}_{args.controller}"
     try:
-        result = simulate(args.scenario, args.controller, dt=args.dt, plant=args.plant, config=args.config,
-                          duration_s=args.duration, seed=args.seed,
-                          progress=_Progress() if (args.duration or LONG_RUN_S + 1) > LONG_RUN_S else None)
+        with operator_station(args, record_path(args, args.out / f"{stem}.mcap"), "sim") as hooks:
+            result = simulate(args.scenario, args.controller, dt=args.dt, plant=args.plant, config=args.config,
+                              duration_s=args.duration, seed=args.seed, hooks=hooks, realtime=args.hmi or args.realtime,
+                              progress=_Progress() if (args.duration or LONG_RUN_S + 1) > LONG_RUN_S else None)
     except (ConfigError, PlantParamsError) as exc:
         raise CliError(str(exc)) from exc
-    stem = f"{args.scenario}_{args.controller}"
     csv_path = args.out / f"{stem}.csv"
     result.log.write_csv(csv_path)
     files = [csv_path]

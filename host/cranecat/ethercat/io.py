@@ -37,6 +37,7 @@ class EtherCatIO:
         self._rx = {k: codec(k, "rx") for k in keys}
         self._tx = {k: codec(k, "tx") for k in keys}
         self._heartbeat = 0
+        self.last_frames = None
         # AL states are read every state_check_s even when the WKC is fine: a slave can drop
         # to SAFEOP+ERROR while its ESC still counts the LRW (as the emulator's does).
         self._check_every = max(1, round(state_check_s / bus.options.period_s))
@@ -64,7 +65,9 @@ class EtherCatIO:
 
     def exchange(self, outputs: Mapping[str, Mapping | None], now_s: float) -> dict[str, dict | None]:
         late = self._ticker.wait() if self._ticker else 0.0
-        result = self.bus.exchange(self._encode(outputs))
+        raw = self._encode(outputs)
+        result = self.bus.exchange(raw)
+        self.last_frames = (raw, result)     # for the recorder: the bytes on the wire
         self.stats.record(result.wkc, result.expected_wkc, result.rtt_s, late)
         periodic = self.stats.cycles % self._check_every == 0
         if not result.ok or periodic or self.bus.degraded:

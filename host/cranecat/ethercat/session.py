@@ -94,7 +94,8 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
                 controller: str = "cranecat", duration_s: float | None = None,
                 watchdog_ms: float = 50.0, joystick: str | None = None, netns: str | None = None,
                 out_dir: Path | None = None, progress: Callable[[float, float], None] | None = None,
-                on_event: Callable | None = None, rt_priority: int | None = None) -> SessionResult:
+                on_event: Callable | None = None, rt_priority: int | None = None,
+                hooks=None) -> SessionResult:
     from cranecat.control import ControlConfig, make_controller
     from cranecat.sim.log import summary as sim_summary
     from cranecat.sim.loop import run_loop
@@ -114,7 +115,7 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
     try:
         with fifo_priority(rt_priority), ethercat_io(iface, options, netns=netns, on_event=on_event) as io:
             io: EtherCatIO
-            log = run_loop(io, ctrl, scenario, period_s, duration_s=duration_s, progress=progress)
+            log = run_loop(io, ctrl, scenario, period_s, duration_s=duration_s, progress=progress, hooks=hooks)
             bus_summary = io.stats.summary()
             events = [f"cycle {cycle}: {event}" for cycle, event in io.events]
     finally:

@@ -80,8 +80,11 @@ def ground_point(pos_s: tuple[float, float, float], tilt_rad: float) -> tuple[fl
 
 def run_loop(io: SlaveIO, controller: Controller, scenario: Scenario, dt: float,
              duration_s: float | None = None,
-             progress: Callable[[float, float], None] | None = None) -> CycleLog:
-    """Run `scenario` for its duration (or `duration_s`) at period dt; return the cycle log."""
+             progress: Callable[[float, float], None] | None = None, hooks=None) -> CycleLog:
+    """Run `scenario` for its duration (or `duration_s`) at period dt; return the cycle log.
+
+    `hooks` (cranecat.record.LoopHooks) sees every cycle and may set the HMI switches.
+    """
     duration = scenario.duration_s if duration_s is None else min(duration_s, scenario.duration_s)
     cycles = int(round(duration / dt)) + 1
     log = CycleLog(controller=controller.name, scenario=scenario.name, dt=dt)
@@ -89,6 +92,8 @@ def run_loop(io: SlaveIO, controller: Controller, scenario: Scenario, dt: float,
     heartbeat = 0
     counts = [0] * 6                    # 0 = "no command": the output slave applies neutral
     report_every = max(1, cycles // 20)
+    if hooks is not None:
+        hooks.start(io, controller, scenario, dt)
     for k in range(cycles):
         now = k * dt
         heartbeat = (heartbeat + 1) & 0xFFFF
@@ -98,8 +103,12 @@ def run_loop(io: SlaveIO, controller: Controller, scenario: Scenario, dt: float,
         }
         inputs = io.exchange(outputs, now)
         op = scenario.operator(now)
+        if hooks is not None:
+            op = hooks.operator(op, now)
         out = controller.step(inputs, op, now)
         counts = out.counts
+        if hooks is not None:
+            hooks.on_cycle(k, now, outputs, inputs, op, out)
         measured_tilt = inputs["input_slave"]["tilt_deg"] if inputs["input_slave"] else math.nan
         if truth is not None:
             state = truth()

@@ -28,7 +28,9 @@ def simulate(scenario: str, controller: str, *, dt: float = 0.01,
              plant: PlantParams | str | Path | None = None,
              config: ControlConfig | str | Path | None = None,
              duration_s: float | None = None, seed: int = 0, input_filter: str | None = None,
-             progress: Callable[[float, float], None] | None = None) -> SimResult:
+             progress: Callable[[float, float], None] | None = None, hooks=None,
+             realtime: bool = False) -> SimResult:
+    """`hooks`: see run_loop; `realtime`: one cycle per dt of wall-clock time (for the HMI)."""
     params = plant if isinstance(plant, PlantParams) else PlantParams.load(plant)
     if not isinstance(config, ControlConfig):
         config = ControlConfig.load(config, controller)
@@ -40,5 +42,9 @@ def simulate(scenario: str, controller: str, *, dt: float = 0.01,
         input_model.inject(*fault)
     io = SimulatedIO(crane, input_model, OutputSlaveModel())
     io.input_lost = list(scen.input_lost)
-    log = run_loop(io, ctrl, scen, dt, duration_s=duration_s, progress=progress)
+    if realtime:
+        from cranecat.hmi.pacing import PacedIO
+
+        io = PacedIO(io, dt)
+    log = run_loop(io, ctrl, scen, dt, duration_s=duration_s, progress=progress, hooks=hooks)
     return SimResult(log=log, scenario=scen, summary=summary(log, scen))
