@@ -15,6 +15,7 @@ from .scenarios import Scenario, make_scenario
 # Each controller runs with the input firmware it was built with: the seed's MA-32 sketch at
 # ~20 Hz, or the cranecat firmware's complementary filter at 200 Hz.
 FIRMWARE_FILTER = {"seed": "ma32", "cranecat": "complementary"}
+REALTIME_PRIORITY = 40      # SCHED_FIFO of a paced simulation's loop thread (as `cranecat demo`)
 
 
 @dataclass
@@ -42,9 +43,13 @@ def simulate(scenario: str, controller: str, *, dt: float = 0.01,
         input_model.inject(*fault)
     io = SimulatedIO(crane, input_model, OutputSlaveModel())
     io.input_lost = list(scen.input_lost)
-    if realtime:
+    if not realtime:
+        log = run_loop(io, ctrl, scen, dt, duration_s=duration_s, progress=progress, hooks=hooks)
+    else:
+        from cranecat.ethercat.realtime import fifo_priority, steady_gc
         from cranecat.hmi.pacing import PacedIO
 
-        io = PacedIO(io, dt)
-    log = run_loop(io, ctrl, scen, dt, duration_s=duration_s, progress=progress, hooks=hooks)
+        # Paced like `cranecat run`: SCHED_FIFO when permitted, short GC pauses.
+        with fifo_priority(REALTIME_PRIORITY), steady_gc():
+            log = run_loop(PacedIO(io, dt), ctrl, scen, dt, duration_s=duration_s, progress=progress, hooks=hooks)
     return SimResult(log=log, scenario=scen, summary=summary(log, scen))
