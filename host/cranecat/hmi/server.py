@@ -99,7 +99,7 @@ class HmiServer:
         app.router.add_get("/", self._index)
         app.router.add_get("/ws", self._socket)
         app.router.add_get("/static/{name}", self._static)
-        app.router.add_get("/favicon.ico", lambda request: web.Response(status=204))
+        app.router.add_get("/favicon.ico", self._no_icon)
         runner = web.AppRunner(app, access_log=None, handle_signals=False, shutdown_timeout=1.0)
         try:
             loop.run_until_complete(runner.setup())
@@ -141,6 +141,11 @@ class HmiServer:
         self.stats["pages_served"] += 1
         return web.Response(body=(STATIC / "index.html").read_bytes(), content_type="text/html",
                             headers={"Cache-Control": "no-store"})
+
+    async def _no_icon(self, request):
+        from aiohttp import web
+
+        return web.Response(status=204)
 
     async def _static(self, request):
         from aiohttp import web
