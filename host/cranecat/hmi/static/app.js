@@ -180,8 +180,9 @@ function renderBus(s) {
 }
 function renderHealth(s) {
   const h = s.health; let html = "";
+  // tof_fresh only says whether this cycle brought a new ToF sample (it runs slower): not a fault.
   const bits = (obj, badWhen) => Object.entries(obj).map(([k, v]) =>
-    `<span class="bit ${v === badWhen ? "bad" : "ok"}">${k}</span>`).join("");
+    `<span class="bit ${v === badWhen ? (k === "tof_fresh" ? "" : "bad") : "ok"}">${k}</span>`).join("");
   if (h.input_slave) {
     html += "<h3>input slave</h3><div class='bits'>" + bits(h.input_slave.bits, false) +
       Object.entries(h.input_slave.magnets).map(([k, v]) => `<span class="bit ${v ? "warn" : "ok"}">${k} ${v}</span>`).join("") + "</div>";
