@@ -164,3 +164,37 @@ def test_no_record_and_record_exclude_each_other(tmp_path, capsys):
     assert main(["sim", "--scenario", "path", "--duration", "0.5", "--out", str(tmp_path), "--no-plots",
                  "--no-record", "--record", str(tmp_path / "r.mcap")]) == 2
     assert "exclude each other" in capsys.readouterr().err
+
+
+def test_a_fault_in_the_loop_still_ends_the_file(tmp_path, monkeypatch):
+    """An exception inside the loop: the station ends the recording with the fault as reason."""
+    import argparse
+
+    from cranecat.hmi.station import add_arguments, operator_station
+    from cranecat.sim import scenarios
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser, "x")
+    args = parser.parse_args([])
+    real = scenarios.path_scenario
+
+    def faulty(config):
+        scenario = real(config)
+        base = scenario.operator
+
+        def operator(t):
+            if t >= 1.0:
+                raise RuntimeError("operator device vanished")
+            return base(t)
+        scenario.operator = operator
+        return scenario
+
+    monkeypatch.setattr(scenarios, "path_scenario", faulty)
+    path = tmp_path / "fault.mcap"
+    with pytest.raises(RuntimeError, match="vanished"):
+        with operator_station(args, path) as hooks:
+            simulate("path", "cranecat", hooks=hooks)
+    rec = read_recording(path)
+    assert rec.complete and rec.end_reason == "fault: RuntimeError: operator device vanished"
+    assert len(rec.topic("/controller/state")) == 100
+    validate_all(rec)

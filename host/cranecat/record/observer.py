@@ -69,6 +69,7 @@ class LoopHooks:
         self.stopped: str | None = None
         self._prev_perf = None
         self._prev_out = None
+        self._key_at: dict = {}
         self._event_seen = 0
         self._started = False
 
@@ -77,6 +78,8 @@ class LoopHooks:
         self.io, self.controller, self.scenario, self.dt = io, controller, scenario, dt
         self.transport = "ethercat" if hasattr(io, "bus") else "simulation"
         names = self.slave_names()
+        bus = getattr(io, "bus", None)
+        self._key_at = {e.position: e.key for e in bus.expected} if bus is not None else {}
         self.slave_state = {name: "OP" if self.transport == "ethercat" else "simulated" for name in names}
         self._started = True
         for obs in self.observers:
@@ -124,7 +127,7 @@ class LoopHooks:
                 _, event = bus_events[self._event_seen]
                 self._event_seen += 1
                 c["recoveries"] += 1
-                name = getattr(event, "name", None)
+                name = self._key_at.get(getattr(event, "position", None), getattr(event, "name", None))
                 what = getattr(event, "what", "")
                 self.slave_state[name] = _state_after(what, getattr(event, "detail", ""), self.slave_state.get(name))
                 events.append(("recovery", name, str(event)))
