@@ -93,3 +93,13 @@ def test_page_on_a_running_demo(station_factory, browser, tmp_path):
     if over_ethercat:
         assert frames[10]["source"] == "bus" and frames[10]["rtt_us"] > 0
         assert rec.metadata["run"]["transport"] == "ethercat"
+
+
+def test_page_shows_a_dropped_connection(station_factory, browser):
+    st = station_factory(["sim", "--scenario", "path", "--duration", "30"])
+    browser.get(st.url)
+    assert wait_until(lambda: text(browser, "status") == "LOOP RUNNING", 30)
+    st.proc.kill()                       # the loop's process dies: no "stopped" status ever comes
+    st.proc.wait()
+    assert wait_until(lambda: "CONNECTION LOST" in text(browser, "status"), 10), text(browser, "status")
+    assert "disconnected" in browser.find_element("id", "status").get_attribute("class")

@@ -40,10 +40,15 @@ function makePlots() {
     ["ex", "ey", "ez"].map((l, i) => ({ label: l, stroke: COLOURS[i], width: 1.2 })), "[mm]"),
     [[], [], [], []], $("plot-err"));
   const servos = (meta && meta.servos) || ["slew", "jib", "rotator", "boom", "claw", "telescope"];
-  plots.valves = new uPlot(plotOpts("valve ticks: sent (wide) / applied (thin)",
+  const valveOpts = plotOpts("valve ticks: sent (wide) / applied (thin)",
     [...servos.map((s, i) => ({ label: s + " sent", stroke: COLOURS[i] + "66", width: 4 })),
-     ...servos.map((s, i) => ({ label: s + " applied", stroke: COLOURS[i], width: 1.2 }))], "[tick]"),
-    Array(13).fill([]), $("plot-valves"));
+     ...servos.map((s, i) => ({ label: s + " applied", stroke: COLOURS[i], width: 1.2 }))], "[tick]");
+  valveOpts.legend = { show: false };     // twelve series: one compact colour key instead
+  plots.valves = new uPlot(valveOpts, Array(13).fill([]), $("plot-valves"));
+  const key = document.createElement("div");
+  key.className = "valve-key";
+  key.innerHTML = servos.map((s, i) => `<span style="color:${COLOURS[i]}">■ ${s}</span>`).join(" ");
+  $("plot-valves").appendChild(key);
   plots.period = new uPlot(plotOpts("loop: cycle period (p99 of 10 s window)",
     [{ label: "p99", stroke: "#d93025", width: 1.2 }, { label: "p50", stroke: "#1a73e8", width: 1.2 }], "[ms]"),
     [[], [], []], $("plot-period"));
