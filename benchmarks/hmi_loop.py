@@ -8,7 +8,7 @@ kept and the distribution printed:
     none      recorder only, no web server
     server    recorder + web server, no page open
     page      + one headless Chromium showing the page (if chromium + chromedriver exist)
-    20 pages  + 20 WebSocket clients reading every snapshot (what 20 tabs cost the server)
+    20 pages  + 20 WebSocket clients (another process) reading every snapshot
 
     tools/env.sh python benchmarks/hmi_loop.py [--seconds 20] [--no-browser]
 
@@ -20,9 +20,9 @@ import argparse
 import asyncio
 import json
 import shutil
+import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -46,24 +46,32 @@ class Periods(Observer):
             self.values.append(cycle.period_s * 1e3)
 
 
-def ws_clients(url: str, n: int, stop: threading.Event, counts: list) -> threading.Thread:
+def ws_clients(url: str, n: int, seconds: float) -> subprocess.Popen:
+    """n WebSocket pages in another process (their work must not share the loop's GIL)."""
+    return subprocess.Popen([sys.executable, __file__, "--clients", url, str(n), str(seconds)],
+                            stdout=subprocess.PIPE, text=True)
+
+
+def _clients_main(url: str, n: int, seconds: float) -> None:
     import aiohttp
+
+    counts = [0] * n
 
     async def one(session, i):
         async with session.ws_connect(url) as ws:
+            t0 = time.monotonic()
             async for msg in ws:
                 json.loads(msg.data)
                 counts[i] += 1
-                if stop.is_set():
+                if time.monotonic() - t0 > seconds:
                     return
 
     async def main():
         async with aiohttp.ClientSession() as session:
             await asyncio.gather(*(one(session, i) for i in range(n)), return_exceptions=True)
 
-    t = threading.Thread(target=lambda: asyncio.run(main()), daemon=True)
-    t.start()
-    return t
+    asyncio.run(main())
+    print(sum(counts) / n / seconds)
 
 
 def browser(url: str):
@@ -88,14 +96,14 @@ def run_case(name: str, seconds: float, server: bool, pages: int, use_browser: b
         srv.start()
         observers.append(srv)
     hooks = LoopHooks(observers, board)
-    stop = threading.Event()
-    counts = [0] * pages
     driver = None
+    clients = None
     if use_browser:
         driver = browser(srv.url)
         driver.get(srv.url)
     if pages:
-        ws_clients(srv.url.replace("http", "ws") + "ws", pages, stop, counts)
+        clients = ws_clients(srv.url.replace("http", "ws") + "ws", pages, seconds - 1.0)
+        time.sleep(1.0)
     switch = sys.getswitchinterval()
     sys.setswitchinterval(0.0005)       # as cranecat.hmi.station does
     try:
@@ -105,7 +113,7 @@ def run_case(name: str, seconds: float, server: bool, pages: int, use_browser: b
     finally:
         sys.setswitchinterval(switch)
         hooks.stop("finished")
-        stop.set()
+        rate = float(clients.communicate(timeout=30)[0]) if clients is not None else None
         shown = None
         if driver is not None:
             shown = driver.find_element("id", "k").text
@@ -115,11 +123,14 @@ def run_case(name: str, seconds: float, server: bool, pages: int, use_browser: b
     v = sorted(periods.values[50:])       # skip the start (imports, first page load)
     return {"name": name, "n": len(v), "p50": percentile(v, 50), "p99": percentile(v, 99),
             "p999": percentile(v, 99.9), "max": v[-1],
-            "late_1ms": sum(1 for x in v if x > 11.0), "ws_msgs_per_s": (sum(counts) / pages / seconds) if pages else None,
+            "late_1ms": sum(1 for x in v if x > 11.0), "ws_msgs_per_s": rate,
             "page_cycle": shown}
 
 
 def main() -> int:
+    if len(sys.argv) == 5 and sys.argv[1] == "--clients":
+        _clients_main(sys.argv[2], int(sys.argv[3]), float(sys.argv[4]))
+        return 0
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--no-browser", action="store_true")

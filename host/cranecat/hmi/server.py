@@ -19,6 +19,8 @@ from pathlib import Path
 
 from cranecat.errors import DeviceIOError
 
+from cranecat.record.observer import Observer
+
 from .commands import SwitchBoard
 from .snapshot import SnapshotBuilder
 
@@ -36,7 +38,7 @@ class HmiError(DeviceIOError):
     """The operator page could not be served (port in use, address not available)."""
 
 
-class HmiServer:
+class HmiServer(Observer):
     """Observer of the loop (begin / cycle / end) and the aiohttp server of the page."""
 
     def __init__(self, board: SwitchBoard, host: str = "127.0.0.1", port: int = 8642,
@@ -64,6 +66,9 @@ class HmiServer:
 
     def cycle(self, cycle) -> None:
         self.latest = cycle
+
+    def helper_threads(self) -> list[int]:
+        return [self._thread.native_id] if self._thread is not None and self._thread.native_id else []
 
     def end(self, reason: str) -> None:
         self.stopped = reason

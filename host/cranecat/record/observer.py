@@ -13,6 +13,7 @@ observers move the cycle to their own thread.
 """
 from __future__ import annotations
 
+import os
 import time
 from array import array
 from dataclasses import dataclass, field
@@ -46,6 +47,10 @@ class Observer:
     def cycle(self, cycle: Cycle) -> None: ...
 
     def end(self, reason: str) -> None: ...
+
+    def helper_threads(self) -> list[int]:
+        """Native ids of the threads this observer runs (given the loop's FIFO priority - 1)."""
+        return []
 
 
 class LoopHooks:
@@ -84,6 +89,7 @@ class LoopHooks:
         self._started = True
         for obs in self.observers:
             obs.begin(self)
+        _helpers_below_the_loop(self.observers)
 
     def operator(self, op, now_s: float):
         if self.commands is None:
@@ -189,6 +195,23 @@ class LoopHooks:
             return {"n": 0}
         us = [v * 1e6 for v in values]
         return {"n": n, "min": us[0], "p50": percentile(us, 50), "p99": percentile(us, 99), "max": us[-1]}
+
+
+def _helpers_below_the_loop(observers) -> None:
+    """A loop thread at SCHED_FIFO gets its helper threads (writer, web server) one below it.
+
+    They hold the GIL the loop needs: at normal priority a busy machine (a browser showing
+    the page, other work) could preempt them while they hold it and the loop would wait.
+    """
+    try:
+        if os.sched_getscheduler(0) != os.SCHED_FIFO:
+            return
+        priority = max(1, os.sched_getparam(0).sched_priority - 1)
+        for obs in observers:
+            for tid in getattr(obs, "helper_threads", lambda: [])():
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, AttributeError):
+        pass        # not permitted or not Linux: normal scheduling
 
 
 def _state_after(what: str, detail: str, previous: str | None) -> str:

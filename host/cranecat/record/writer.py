@@ -97,6 +97,9 @@ class Recorder(Observer):
         self._queue.append(("event", 0, 0.0, time.time_ns(), "loop-start", None,
                             f"{hooks.transport}, period {hooks.dt * 1000:g} ms"))
 
+    def helper_threads(self) -> list[int]:
+        return [self._thread.native_id] if self._thread is not None and self._thread.native_id else []
+
     def cycle(self, cycle: Cycle) -> None:
         if len(self._queue) >= QUEUE_LIMIT:
             self.dropped += 1
