@@ -76,7 +76,6 @@ class LoopHooks:
         self._prev_out = None
         self._key_at: dict = {}
         self._event_seen = 0
-        self._started = False
 
     # -- run_loop's interface --------------------------------------------------------------
     def start(self, io, controller, scenario, dt: float) -> None:
@@ -86,7 +85,6 @@ class LoopHooks:
         bus = getattr(io, "bus", None)
         self._key_at = {e.position: e.key for e in bus.expected} if bus is not None else {}
         self.slave_state = {name: "OP" if self.transport == "ethercat" else "simulated" for name in names}
-        self._started = True
         for obs in self.observers:
             obs.begin(self)
         _helpers_below_the_loop(self.observers)
@@ -127,7 +125,6 @@ class LoopHooks:
                 events.append(("late-frame", None, f"round trip {result.rtt_s * 1e3:.1f} ms"))
             if result.wkc != result.expected_wkc:
                 c["wkc_errors"] += 1
-            c["overruns"] = getattr(io, "overruns", 0)
             bus_events = getattr(io, "events", ())
             while self._event_seen < len(bus_events):
                 _, event = bus_events[self._event_seen]
@@ -137,6 +134,7 @@ class LoopHooks:
                 what = getattr(event, "what", "")
                 self.slave_state[name] = _state_after(what, getattr(event, "detail", ""), self.slave_state.get(name))
                 events.append(("recovery", name, str(event)))
+        c["overruns"] = getattr(io, "overruns", 0)
         for key, record in inputs.items():
             valid = record is not None
             if self.slave_data.get(key, True) != valid:
