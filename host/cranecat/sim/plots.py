@@ -41,6 +41,10 @@ def mark_events(ax, events, label: bool = False) -> None:
         drawn[kind] = e["t"]
 
 
+def _has_data(values) -> bool:
+    return any(v == v for v in values)
+
+
 def _auto_mask(log: CycleLog) -> list[bool]:
     return [m == 2 for m in log.columns["mode"]]
 
@@ -95,7 +99,8 @@ def plot_joints(log: CycleLog, path: Path, events=None) -> Path:
         ax = axes[j]
         ax.plot(t, _masked(c[f"q{j + 1}_ref"], auto), label=f"q{j + 1}ref", **REF_STYLE)
         ax.plot(t, c[f"q{j + 1}"], label=f"q{j + 1} measured", **MEASURED_STYLE)
-        ax.plot(t, c[f"q{j + 1}_true"], ":", label=f"q{j + 1} true", lw=0.9)
+        if _has_data(c[f"q{j + 1}_true"]):         # only a simulator knows the truth
+            ax.plot(t, c[f"q{j + 1}_true"], ":", label=f"q{j + 1} true", lw=0.9)
         ax.set_ylabel(f"q{j + 1} [{units[j]}]")
         mark_events(ax, events, label=j == 0)
         _legend(ax)
@@ -118,9 +123,11 @@ def plot_tilt(log: CycleLog, path: Path, events=None) -> Path:
     c = log.columns
     t = c["t"]
     fig, ax = plt.subplots(1, 1, figsize=(12, 3.5), layout="constrained")
-    ax.plot(t, c["tilt_true_deg"], label="θtip true", **REF_STYLE)
-    ax.plot(t, c["tilt_measured_deg"], label="tilt_deg from the input slave", lw=0.9)
-    ax.plot(t, c["tilt_used_deg"], "--", label="θ used by the controller", lw=0.9)
+    if _has_data(c["tilt_true_deg"]):
+        ax.plot(t, c["tilt_true_deg"], label="θtip true", **REF_STYLE)
+    ax.plot(t, c["tilt_measured_deg"], label="tilt_deg from the input slave", lw=2.0, color="tab:orange",
+            alpha=0.8, zorder=3)
+    ax.plot(t, c["tilt_used_deg"], "--", label="θ used by the controller", lw=0.9, color="black", zorder=4)
     ax.set_ylabel("θtip [deg]")
     ax.set_xlabel("t [s]")
     ax.grid(alpha=0.3)
