@@ -80,8 +80,9 @@ def test_mode_changes_and_the_sensor_fault_are_events(joystick_recording):
     rec = read_recording(joystick_recording[0])
     kinds = [(e["kind"], e["detail"]) for e in rec.topic("/bus/events")]
     assert ("mode", "idle -> manual") in kinds and ("mode", "manual -> auto") in kinds
-    lost = [e for e in rec.topic("/bus/events") if e["kind"] == "sensors-lost"]
-    assert len(lost) == 1 and 19.0 < lost[0]["t"] < 20.0      # the ToF sticks at 19 s
+    sensors = [e for e in rec.topic("/bus/events") if e["kind"] in ("sensors-lost", "sensors-ok")]
+    assert sensors[0]["kind"] == "sensors-lost" and 19.0 < sensors[0]["t"] < 20.0   # the ToF sticks at 19 s
+    assert sensors[-1]["kind"] == "sensors-lost"                                    # and stays stuck
 
 
 def test_log_command_summary_csv_and_plots(joystick_recording, tmp_path, capsys):
