@@ -8,6 +8,7 @@ from forward kinematics, the slaves' health words and error counters and the bus
 from __future__ import annotations
 
 import math
+import time
 
 from cranecat.kinematics import L1, L2, L3, L4, L5, L6, crane_to_frame_xyz
 
@@ -55,6 +56,7 @@ class SnapshotBuilder:
 
     def __init__(self):
         self._prev_ref = None       # (t, pos_ref) of the previous snapshot
+        self._period_stats = ({}, -1.0)     # (stats, monotonic time): sorting 1000 periods at 2 Hz is enough
 
     def meta(self, hooks) -> dict:
         ctrl = hooks.controller
@@ -65,10 +67,18 @@ class SnapshotBuilder:
                 "slaves": hooks.slave_names(), "joint_limits": [list(p) for p in limits] if limits else None,
                 "servos": list(SERVOS)}
 
+    def _periods(self, hooks) -> dict:
+        stats, when = self._period_stats
+        now = time.monotonic()
+        if now - when >= 0.5:
+            stats = hooks.period_stats_us()
+            self._period_stats = (stats, now)
+        return stats
+
     def build(self, hooks, c, status: str, stop_reason: str | None) -> dict:
         snap = {"type": "snap", "status": status, "stop_reason": stop_reason}
         snap["bus"] = {"transport": hooks.transport, "al": dict(hooks.slave_state),
-                       "counters": dict(hooks.counters), "period_us": hooks.period_stats_us(),
+                       "counters": dict(hooks.counters), "period_us": self._periods(hooks),
                        "data_valid": dict(hooks.slave_data)}
         snap["events"] = [{"cycle": k, "t": round(t, 3), "kind": kind, "slave": slave, "detail": detail}
                           for k, t, kind, slave, detail in hooks.last_events[-8:]]
