@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 from cranecat.ethercat.cyclic import percentile
-from cranecat.ethercat.realtime import fifo_priority, steady_gc
+from cranecat.realtime import fifo_priority, steady_gc
 from cranecat.hmi.commands import SwitchBoard
 from cranecat.hmi.server import HmiServer
 from cranecat.record import LoopHooks, Observer, Recorder

@@ -10,7 +10,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from cranecat.ethercat.netns import namespace_support
+from cranecat.netns import namespace_support
 from cranecat.record import read_recording
 
 from .conftest import wait_until

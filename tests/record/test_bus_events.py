@@ -2,7 +2,7 @@
 a silent slave, WKC errors, the supervisor's recovery steps and the slave answering again."""
 import pytest
 
-from cranecat.ethercat.netns import namespace_support
+from cranecat.netns import namespace_support
 from cranecat.record import LoopHooks, Recorder, read_recording
 
 from .test_recording import validate_all
@@ -35,8 +35,8 @@ class UnplugDuring:
 def test_unplug_and_recovery_are_recorded(tmp_path):
     from cranecat.control import ControlConfig, make_controller
     from cranecat.ethercat import BusConfig, ethercat_io
-    from cranecat.ethercat.emulated import emulated_segment
-    from cranecat.sim.loop import run_loop
+    from cranecat.sandbox.emulator import emulated_segment
+    from cranecat.session.loop import run_loop
     from cranecat.sim.scenarios import path_scenario
 
     config = ControlConfig.load(None, "cranecat")

@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 
 from cranecat.cli.main import CliError
+from cranecat.cli.summary import DEFAULT_MAX_BUS_ERRORS, print_summary
 from cranecat.hmi.station import add_arguments as add_station_arguments
 
 DEFAULT_OUT = Path("out/demo")
@@ -30,6 +31,9 @@ def register(subparsers, summary: str) -> None:
                         "back end so far; `python -m cranecat.emu.firmware_lib` builds it)")
     p.add_argument("--rt-priority", type=int, default=40, metavar="PRIO",
                    help="SCHED_FIFO priority of master (PRIO) and emulator (PRIO-1), default 40; 0 = normal")
+    p.add_argument("--max-bus-errors", type=int, default=DEFAULT_MAX_BUS_ERRORS, metavar="N",
+                   help=f"exit 3 (bus fault) when more than N cycles had a wrong working counter "
+                        f"(default {DEFAULT_MAX_BUS_ERRORS})")
     add_station_arguments(p, "OUT/heave_CONTROLLER.mcap")
     p.set_defaults(func=run)
 
@@ -40,7 +44,7 @@ def _emulator_args(controller: str, firmware: str = "native") -> list[str]:
 
 
 def run_simulation(args: argparse.Namespace, why: str) -> int:
-    from cranecat.ethercat.session import write_files
+    from cranecat.session.bus_session import write_files
     from cranecat.sim.runner import simulate
 
     from .run import progress_printer
@@ -51,7 +55,7 @@ def run_simulation(args: argparse.Namespace, why: str) -> int:
                           progress=progress_printer("simulation"), hooks=hooks, realtime=args.hmi)
     files = write_files(result.log, result.scenario,
                         {**result.summary, "transport": "in-process simulation"}, args.out)
-    _report(result.summary, None, files, args.out)
+    print_summary(result.summary, transport="in-process simulation", basis="true tool point", files=files)
     return 0
 
 
@@ -61,28 +65,12 @@ def _station(args: argparse.Namespace):
     return operator_station(args, record_path(args, args.out / f"{SCENARIO}_{args.controller}.mcap"), "demo")
 
 
-def _report(summary: dict, bus, files: list[Path], out: Path) -> None:
-    track = summary.get("tracking_error") or {}
-    task = summary.get("task_error") or {}
-    if task:
-        # Over EtherCAT only the measured tool point exists; the simulator also knows the true one.
-        basis = "true tool point" if bus is None else "measured tool point"
-        print(f"  hold-point error (ground frame, {basis}): rms {task['rms_m']['overall'] * 1000:.1f} mm, "
-              f"max {task['max_m']['overall'] * 1000:.1f} mm")
-    if track.get("samples"):
-        print(f"  tracking error (reference - measured): rms {track['rms_m']['overall'] * 1000:.2f} mm, "
-              f"max {track['max_m']['overall'] * 1000:.2f} mm")
-    if bus is not None:
-        for line in bus.lines():
-            print(f"  {line}")
-    print(f"results in {out.resolve()}/:")
-    for f in files:
-        print(f"  {f.name}")
-
-
 def run(args: argparse.Namespace) -> int:
+    from .run import validate
+
+    validate(args)
     from cranecat.emu.firmware_lib import load
-    from cranecat.ethercat.netns import namespace_support
+    from cranecat.netns import namespace_support
     from cranecat.sim.runner import FIRMWARE_FILTER
 
     load(FIRMWARE_FILTER[args.controller])   # a missing or stale firmware build: one line, the command
@@ -94,13 +82,13 @@ def run(args: argparse.Namespace) -> int:
         return run_simulation(args, f"cannot create a network namespace ({reason})")
 
     from cranecat.ethercat import EtherCatError
-    from cranecat.ethercat.emulated import EmulatorError, emulated_segment
-    from cranecat.ethercat.netns import NamespaceError
-    from cranecat.ethercat.session import run_session
+    from cranecat.sandbox.emulator import EmulatorError, emulated_segment
+    from cranecat.netns import NamespaceError
+    from cranecat.session.bus_session import run_session
 
-    from .run import progress_printer
+    from cranecat.realtime import set_fifo
 
-    from cranecat.ethercat.realtime import set_fifo
+    from .run import progress_printer, report
 
     period_s = args.period_ms / 1000.0
     try:
@@ -121,9 +109,6 @@ def run(args: argparse.Namespace) -> int:
     except NamespaceError as exc:
         return run_simulation(args, f"cannot create a network namespace ({exc})")
     except (EmulatorError, EtherCatError) as exc:
-        raise CliError(f"EtherCAT demo failed: {exc}", 1) from None
+        raise CliError(f"EtherCAT demo failed: {exc}", exc.exit_code) from None
     print(f"cranecat demo: {len(result.log)} cycles of '{result.scenario.name}' through the real master")
-    _report(result.summary, result.bus, result.files, args.out)
-    for event in result.events:
-        print(f"  {event}")
-    return 0
+    return report(result, "EtherCAT, emulated segment", args.max_bus_errors)

@@ -7,13 +7,14 @@ keep the last one).
 """
 from __future__ import annotations
 
+from cranecat.errors import InputError
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 
-class SpecError(Exception):
+class SpecError(InputError):
     """Bad generator input; str() is `file:line: message`."""
 
     def __init__(self, message: str, file: str | Path | None = None, line: int | None = None):
@@ -60,7 +61,7 @@ class _LineLoader(yaml.SafeLoader):
             try:
                 hash(key)
             except TypeError:
-                raise SpecError("mapping key must be a scalar", self.name, key_node.start_mark.line + 1)
+                raise SpecError("mapping key must be a scalar", self.name, key_node.start_mark.line + 1) from None
             if key in data:
                 raise SpecError(f"duplicate key {key!r}", self.name, key_node.start_mark.line + 1)
             data[key] = self.construct_object(value_node, deep=True)

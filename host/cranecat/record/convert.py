@@ -42,7 +42,7 @@ def to_cycle_log(rec: Recording):
     from cranecat.control.base import MODE_CODES
     from cranecat.kinematics import forward_xyz
     from cranecat.sim.log import COLUMNS, CycleLog
-    from cranecat.sim.loop import ground_point
+    from cranecat.session.loop import ground_point
 
     run = rec.metadata.get("run", {})
     log = CycleLog(controller=run.get("controller", "?"), scenario=run.get("scenario", "?"),

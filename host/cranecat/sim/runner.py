@@ -7,10 +7,10 @@ from typing import Callable
 
 from cranecat.control import ControlConfig, make_controller
 from cranecat.plant import CranePlant, PlantParams
+from cranecat.session.loop import run_loop
 
-from .log import CycleLog, summary
 from .firmware_io import FirmwareIO
-from .loop import run_loop
+from .log import CycleLog, summary
 from .scenarios import Scenario, make_scenario
 
 # Each controller runs with the input firmware build it was made for: the seed's MA-32 tilt
@@ -45,7 +45,7 @@ def simulate(scenario: str, controller: str, *, dt: float = 0.01,
         if not realtime:
             log = run_loop(io, ctrl, scen, dt, duration_s=duration_s, progress=progress, hooks=hooks)
         else:
-            from cranecat.ethercat.realtime import fifo_priority, steady_gc
+            from cranecat.realtime import fifo_priority, steady_gc
             from cranecat.hmi.pacing import PacedIO
 
             # Paced like `cranecat run`: SCHED_FIFO when permitted, short GC pauses.

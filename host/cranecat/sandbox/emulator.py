@@ -1,6 +1,7 @@
 """Start and stop `cranecat emu` (E1's emulated segment) inside a veth namespace."""
 from __future__ import annotations
 
+from cranecat.errors import DeviceIOError
 import contextlib
 import os
 import selectors
@@ -14,12 +15,12 @@ from dataclasses import dataclass, field
 
 from cranecat.emu.control import send_command
 
-from .netns import VethSegment, veth_segment
+from cranecat.netns import VethSegment, veth_segment
 
 READY_PREFIX = "cranecat-emu ready"
 
 
-class EmulatorError(RuntimeError):
+class EmulatorError(DeviceIOError, RuntimeError):
     """The emulator did not start or its control socket failed."""
 
 
@@ -66,6 +67,7 @@ class EmulatorProcess:
 
 
 def _wait_ready(proc: subprocess.Popen, timeout_s: float) -> str:
+    assert proc.stdout is not None        # started with stdout=PIPE
     sel = selectors.DefaultSelector()
     sel.register(proc.stdout, selectors.EVENT_READ)
     deadline = time.monotonic() + timeout_s
