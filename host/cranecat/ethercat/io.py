@@ -37,7 +37,7 @@ class EtherCatIO:
         self._rx = {k: codec(k, "rx") for k in keys}
         self._tx = {k: codec(k, "tx") for k in keys}
         self._heartbeat = 0
-        self.last_frames = None
+        self.last_frames: tuple | None = None
         # AL states are read every state_check_s even when the WKC is fine: a slave can drop
         # to SAFEOP+ERROR while its ESC still counts the LRW (as the emulator's does).
         self._check_every = max(1, round(state_check_s / bus.options.period_s))

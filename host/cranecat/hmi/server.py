@@ -16,6 +16,7 @@ import json
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 from cranecat.errors import DeviceIOError
 
@@ -51,7 +52,7 @@ class HmiServer(Observer):
         self.hooks = None
         self.latest = None              # the loop's latest Cycle (reference swap = the hand-off)
         self.stopped: str | None = None
-        self.pages = set()
+        self.pages: set = set()
         self.stats = {"pages_served": 0, "sockets": 0, "bad_messages": 0, "refused": 0, "switches": 0,
                       "snapshots": 0, "dropped_pages": 0}
         self._builder = SnapshotBuilder()
@@ -110,7 +111,8 @@ class HmiServer(Observer):
             loop.run_until_complete(runner.setup())
             site = web.TCPSite(runner, self.host, self.port)
             loop.run_until_complete(site.start())
-            self.port = site._server.sockets[0].getsockname()[1]
+            server: Any = site._server
+            self.port = server.sockets[0].getsockname()[1]
         except OSError as exc:
             self._error = exc.strerror or str(exc)
             self._ready.set()
@@ -159,7 +161,8 @@ class HmiServer(Observer):
         path = STATIC / name
         if "/" in name or name.startswith(".") or not path.is_file():
             raise web.HTTPNotFound()
-        return web.Response(body=path.read_bytes(), content_type=CONTENT_TYPES.get(path.suffix, "application/octet-stream"))
+        return web.Response(body=path.read_bytes(),
+                            content_type=CONTENT_TYPES.get(path.suffix, "application/octet-stream"))
 
     async def _socket(self, request):
         from aiohttp import WSMsgType, web

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any
 
 from cranecat.kinematics import L1, L2, L3, L4, L5, L6, crane_to_frame_xyz
 
@@ -76,7 +77,7 @@ class SnapshotBuilder:
         return stats
 
     def build(self, hooks, c, status: str, stop_reason: str | None) -> dict:
-        snap = {"type": "snap", "status": status, "stop_reason": stop_reason}
+        snap: dict[str, Any] = {"type": "snap", "status": status, "stop_reason": stop_reason}
         snap["bus"] = {"transport": hooks.transport, "al": dict(hooks.slave_state),
                        "counters": dict(hooks.counters), "period_us": self._periods(hooks),
                        "data_valid": dict(hooks.slave_data)}
@@ -89,9 +90,12 @@ class SnapshotBuilder:
         snap["bus"]["rtt_us"] = _n(c.rtt_s * 1e6) if c.rtt_s is not None else None
         snap["switches"] = {"path_mode": op.path_mode, "start_path": op.start_path, "heave": op.heave}
         snap["overrides"] = dict(c.hmi)
-        limits = getattr(getattr(hooks.controller, "config", None), "joint_limits", None)
-        mins = [bool(limits) and out.q[j] <= limits[j][0] + LIMIT_TOL for j in range(4)]
-        maxs = [bool(limits) and out.q[j] >= limits[j][1] - LIMIT_TOL for j in range(4)]
+        limits: Any = getattr(getattr(hooks.controller, "config", None), "joint_limits", None)
+        if limits:
+            mins = [out.q[j] <= limits[j][0] + LIMIT_TOL for j in range(4)]
+            maxs = [out.q[j] >= limits[j][1] - LIMIT_TOL for j in range(4)]
+        else:
+            mins = maxs = [False] * 4
         snap["mode"] = out.mode
         snap["lamps"] = {"running": bool(out.path_running), "finish": c.path_finished,
                          "heave_active": bool(out.heave_active), "solution_found": bool(out.ik_ok),
@@ -103,7 +107,8 @@ class SnapshotBuilder:
                 dt = c.t - self._prev_ref[0]
                 vel_ref = [(a - b) / dt for a, b in zip(out.pos_ref, self._prev_ref[1])]
             self._prev_ref = (c.t, out.pos_ref)
-            ref_f = crane_to_frame_xyz(*out.pos_ref, math.radians(out.tilt_deg))
+            x, y, z = out.pos_ref
+            ref_f = crane_to_frame_xyz(x, y, z, math.radians(out.tilt_deg))
         else:
             self._prev_ref = None
             ref_f = None

@@ -18,7 +18,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from cranecat.errors import InputError
-from cranecat.record.observer import LoopHooks, stop_reason
+from cranecat.record.observer import LoopHooks, Observer, stop_reason
 
 DEFAULT_PORT = 8642
 TOKEN_ENV = "CRANECAT_HMI_TOKEN"
@@ -86,7 +86,7 @@ def operator_station(args: argparse.Namespace, record: Path | None, label: str =
     from cranecat.record.writer import Recorder
 
     settings = hmi_settings(args)
-    observers = []
+    observers: list[Observer] = []
     recorder = None
     if record is not None:
         recorder = Recorder(record, metadata={"label": label})

@@ -16,7 +16,9 @@ from __future__ import annotations
 import os
 import time
 from array import array
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 PERIOD_WINDOW = 1000        # cycle periods kept for the live statistics (10 s at 10 ms)
 
@@ -29,8 +31,8 @@ class Cycle:
     period_s: float                 # perf_counter distance to the previous cycle (nan for the first)
     outputs: dict
     inputs: dict
-    op: object                      # OperatorInput actually used
-    out: object                     # ControlOutput
+    op: Any                         # OperatorInput actually used
+    out: Any                        # ControlOutput
     hmi: dict                       # HMI switch overrides in force ({name: bool | None})
     frames: tuple | None = None     # (raw out {key: bytes}, raw in {key: bytes | None}, wkc, expected)
     rtt_s: float | None = None
@@ -56,7 +58,7 @@ class Observer:
 class LoopHooks:
     """The hook object run_loop calls; fans the cycle out to the observers (recorder, HMI)."""
 
-    def __init__(self, observers: list[Observer] | None = None, commands=None):
+    def __init__(self, observers: Sequence[Observer] | None = None, commands=None):
         self.observers = list(observers or [])
         self.commands = commands            # cranecat.hmi.commands.SwitchBoard or None
         self.io = None
@@ -68,12 +70,12 @@ class LoopHooks:
         self.period_count = 0
         self.counters = {"cycles": 0, "wkc_errors": 0, "lost_frames": 0, "late_frames": 0,
                          "overruns": 0, "recoveries": 0}
-        self.slave_data = {}                # key -> bool: valid inputs this cycle
-        self.slave_state = {}               # key -> last known state text
+        self.slave_data: dict[str, bool] = {}     # key -> valid inputs this cycle
+        self.slave_state: dict[Any, str] = {}     # key -> last known state text
         self.last_events: list = []         # (k, t, kind, slave, detail), newest last, bounded
         self.stopped: str | None = None
-        self._prev_perf = None
-        self._prev_out = None
+        self._prev_perf: float | None = None
+        self._prev_out: Any = None
         self._key_at: dict = {}
         self._event_seen = 0
 

@@ -15,6 +15,7 @@ import threading
 import time
 from collections import deque
 from pathlib import Path
+from typing import Any
 
 from cranecat.errors import DeviceIOError
 
@@ -58,10 +59,10 @@ class Recorder(Observer):
         self._wake = threading.Event()
         self._done = False
         self._thread: threading.Thread | None = None
-        self._writer = None
-        self._stream = None
+        self._writer: Any = None          # mcap.writer.Writer once begun
+        self._stream: Any = None
         self._channels: dict[str, int] = {}
-        self._codecs = None
+        self._codecs: Any = None
         self._t0_ns = 0
         self._error: BaseException | None = None
         self._prev_hmi = None
@@ -173,6 +174,8 @@ class Recorder(Observer):
 
     def _write_cycle(self, c: Cycle) -> None:
         k, t, wall = c.k, c.t, c.wall_ns
+        op: Any = c.op
+        out: Any = c.out
         out_hex, in_hex, wkc, expected, source = self._frames(c)
         self._add("/pdo/frames", t, wall, {
             "cycle": k, "t": t, "out": out_hex, "in": in_hex, "wkc": wkc, "expected_wkc": expected,
@@ -181,14 +184,12 @@ class Recorder(Observer):
         self._add("/pdo/decoded", t, wall, {
             "cycle": k, "t": t, "out": {key: _record(v) for key, v in c.outputs.items()},
             "in": {key: _record(v) for key, v in c.inputs.items()}}, k)
-        out = c.out
         self._add("/controller/state", t, wall, {
             "cycle": k, "t": t, "mode": out.mode, "sensors_ok": bool(out.sensors_ok), "ik_ok": bool(out.ik_ok),
             "heave_active": bool(out.heave_active), "path_running": bool(out.path_running),
             "path_finished": c.path_finished,
             "q": _nums(out.q), "q_ref": _nums(out.q_ref), "pos": _nums(out.pos), "pos_ref": _nums(out.pos_ref),
             "u": _nums(out.u), "counts": [int(v) for v in out.counts], "tilt_deg": _num(float(out.tilt_deg))}, k)
-        op = c.op
         self._add("/operator/input", t, wall, {
             "cycle": k, "t": t, "manual": op.manual, "auto": op.auto, "joystick_raw": list(op.joystick_raw),
             "button_left": op.button_left, "button_left_front": op.button_left_front,

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -13,8 +14,8 @@ from .log import AXES, CycleLog, task_errors  # noqa: E402
 
 
 # Where two curves coincide the wide light one stays visible around the thin dark one.
-REF_STYLE = {"lw": 3.0, "alpha": 0.45, "color": "tab:blue", "zorder": 2}
-MEASURED_STYLE = {"lw": 1.0, "color": "black", "zorder": 3}
+REF_STYLE: dict[str, Any] = {"lw": 3.0, "alpha": 0.45, "color": "tab:blue", "zorder": 2}
+MEASURED_STYLE: dict[str, Any] = {"lw": 1.0, "color": "black", "zorder": 3}
 EVENT_COLOURS = {"recovery": "tab:red", "slave-silent": "tab:red", "slave-answers": "tab:green",
                  "lost-frame": "tab:orange", "wkc-error": "tab:orange", "late-frame": "tab:olive",
                  "hmi-command": "tab:purple", "loop-start": "grey", "loop-stop": "grey", "mode": "tab:cyan",
