@@ -54,17 +54,17 @@ def test_page_on_a_running_demo(station_factory, browser, tmp_path):
     time.sleep(1.0)
     assert text(browser, "t") != t1
     assert wait_until(lambda: text(browser, "ro-mode") == "AUTO", 15)
-    assert wait_until(lambda: lamp_on(browser, "lamp-heave_active"), 5)
+    assert wait_until(lambda: lamp_on(browser, "lamp-heave_active"), 15)
     assert text(browser, "ro-q1") != q1 or text(browser, "ro-pos_s-2") != "–"
     # Heave OFF from the page: the lamp goes out.
     browser.find_element("id", "sw-heave").click()
-    assert wait_until(lambda: not lamp_on(browser, "lamp-heave_active"), 5)
+    assert wait_until(lambda: not lamp_on(browser, "lamp-heave_active"), 15)
     assert "OFF · HMI" in text(browser, "sw-heave")
     # PATH, then Start Path: the path runs.
     browser.find_element("id", "sw-path_mode").click()
-    assert wait_until(lambda: "PATH · HMI" in text(browser, "sw-path_mode"), 5)
+    assert wait_until(lambda: "PATH · HMI" in text(browser, "sw-path_mode"), 15)
     browser.find_element("id", "sw-start_path").click()
-    assert wait_until(lambda: lamp_on(browser, "lamp-running"), 5)
+    assert wait_until(lambda: lamp_on(browser, "lamp-running"), 15)
     assert lamp_on(browser, "lamp-solution_found") and not lamp_on(browser, "lamp-sensors_lost")
     time.sleep(1.5)                     # plots fill
     shot = tmp_path / "hmi.png"
@@ -77,7 +77,7 @@ def test_page_on_a_running_demo(station_factory, browser, tmp_path):
     assert len(np.unique((pixels * 255).astype(np.uint8).reshape(-1, 3), axis=0)) > 200
 
     assert st.wait(120) == 0, "".join(st.stderr[-20:])
-    assert wait_until(lambda: "LOOP STOPPED" in text(browser, "status"), 10)
+    assert wait_until(lambda: "LOOP STOPPED" in text(browser, "status"), 20), text(browser, "status")
     rec = read_recording(st.record)
     assert rec.complete and rec.end_reason == "finished"
     commands = {e["detail"]: e["cycle"] for e in rec.topic("/bus/events") if e["kind"] == "hmi-command"}

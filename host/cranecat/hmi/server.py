@@ -54,7 +54,7 @@ class HmiServer(Observer):
         self.stopped: str | None = None
         self.pages: set = set()
         self.stats = {"pages_served": 0, "sockets": 0, "bad_messages": 0, "refused": 0, "switches": 0,
-                      "snapshots": 0, "dropped_pages": 0}
+                      "snapshots": 0, "dropped_pages": 0, "stopped_sent": 0}
         self._builder = SnapshotBuilder()
         self._loop: asyncio.AbstractEventLoop | None = None
         self._thread: threading.Thread | None = None
@@ -88,6 +88,13 @@ class HmiServer(Observer):
             self._thread.join(2)
             raise HmiError(f"cannot serve the operator page on {self.host}:{self.port}: "
                            f"{self._error or 'server did not start'}")
+
+    def flush_stopped(self, timeout_s: float = 2.0) -> None:
+        """Wait until the open pages have been sent the 'stopped' status (a few snapshots)."""
+        deadline = time.monotonic() + timeout_s
+        start = self.stats["stopped_sent"]
+        while self.pages and self.stats["stopped_sent"] < start + 3 and time.monotonic() < deadline:
+            time.sleep(0.02)
 
     def close(self) -> None:
         loop = self._loop
@@ -242,7 +249,10 @@ class HmiServer(Observer):
             except (ValueError, TypeError, RuntimeError, IndexError, KeyError) as exc:
                 text = json.dumps({"type": "error", "error": f"snapshot: {exc}"[:200]})
             self.stats["snapshots"] += 1
+            stopped = self.stopped is not None
             await asyncio.gather(*(self._send(ws, text) for ws in list(self.pages)))
+            if stopped:
+                self.stats["stopped_sent"] += 1
 
     async def _send(self, ws, text: str) -> None:
         if ws.closed:

@@ -122,7 +122,7 @@ def operator_station(args: argparse.Namespace, record: Path | None, label: str =
                     while True:
                         time.sleep(3600)
                 else:
-                    time.sleep(0.3)     # the page gets the "loop stopped" status before the socket closes
+                    server.flush_stopped()     # the pages get "loop stopped" before the socket closes
             except KeyboardInterrupt:
                 pass
             finally:
