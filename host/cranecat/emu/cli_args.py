@@ -21,6 +21,14 @@ class EmuStartError(CranecatError):
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--iface", required=True, help="network interface to serve (AF_PACKET, EtherType 0x88A4)")
+    parser.add_argument("--segment", choices=("crane", "bench"), default="crane",
+                        help="crane (default): the bus of esi/segment.yaml, Beckhoff control box (EK1818, "
+                             "EL3255 with CoE) then our two slaves; bench: only our two slaves")
+    parser.add_argument("--box-script", type=Path, metavar="FILE",
+                        help="drive the emulated control box: lines `T_S SIGNAL VALUE` in firmware seconds "
+                             "(left_x 20000, left_x.error 1, auto_selector 1, ...)")
+    parser.add_argument("--box-joystick", metavar="DEVICE",
+                        help="Linux joystick (/dev/input/jsN) moving the box's sticks (axes 0-3) and buttons (0-3)")
     parser.add_argument("--app", choices=("plant", "loopback"), default="plant",
                         help="application side of the slaves (default plant: the slaves' firmware on the crane "
                              "plant; loopback: echo without firmware)")
@@ -48,7 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from .apps import PlantSetup
-    from .build import build_segment
+    from .build import bench_devices, build_segment, crane_devices
     from .server import ControlSocketError, EmulatorServer, ServerOptions
 
     app = args.app
@@ -64,11 +72,16 @@ def run(args: argparse.Namespace) -> int:
         args.eeprom_dir.mkdir(parents=True, exist_ok=True)
     setup = PlantSetup(seed=args.seed, params_path=args.plant_params, scenario=args.scenario,
                        controller=args.controller)
+    sii_paths = {"output_slave": args.sii_output, "input_slave": args.sii_input}
+    if (args.box_script is not None or args.box_joystick) and args.segment != "crane":
+        raise EmuStartError("--box-script / --box-joystick need the crane segment (the bench has no control box)",
+                            EXIT_INPUT)
     try:
-        emulated = build_segment(app=app, strict=args.al_mode == "strict",
-                                 sii_paths={"output_slave": args.sii_output, "input_slave": args.sii_input},
-                                 eeprom_dir=args.eeprom_dir, plant_setup=setup)
-    except (FileNotFoundError, ValueError) as exc:     # a named image missing or not an SII: bad input
+        devices = crane_devices(sii_paths) if args.segment == "crane" else bench_devices(sii_paths)
+        emulated = build_segment(app=app, strict=args.al_mode == "strict", devices=devices,
+                                 eeprom_dir=args.eeprom_dir, plant_setup=setup, box_script=args.box_script,
+                                 box_joystick=args.box_joystick)
+    except (FileNotFoundError, ValueError) as exc:     # a named image / box script missing or bad: bad input
         raise EmuStartError(str(exc), EXIT_INPUT) from exc
     except OSError as exc:
         raise EmuStartError(str(exc)) from exc

@@ -33,8 +33,9 @@ _RECORD = {"type": ["object", "null"]}      # a decoded PDO record (fields per e
 TOPICS: dict[str, tuple[str, dict]] = {
     "/pdo/frames": ("cranecat.PdoFrames", _object({
         **_STAMP,
-        "out": _object({"output_slave": _HEX, "input_slave": _HEX}),
-        "in": _object({"output_slave": _HEX, "input_slave": _HEX}),
+        # Other devices of a full crane segment (esi/segment.yaml) appear beside these two.
+        "out": _object({"output_slave": _HEX, "input_slave": _HEX}, extra=True),
+        "in": _object({"output_slave": _HEX, "input_slave": _HEX}, extra=True),
         "wkc": {"type": ["integer", "null"]},
         "expected_wkc": {"type": ["integer", "null"]},
         "rtt_us": _NUM,
@@ -43,8 +44,8 @@ TOPICS: dict[str, tuple[str, dict]] = {
     })),
     "/pdo/decoded": ("cranecat.PdoRecords", _object({
         **_STAMP,
-        "out": _object({"output_slave": _RECORD, "input_slave": _RECORD}),
-        "in": _object({"output_slave": _RECORD, "input_slave": _RECORD}),
+        "out": _object({"output_slave": _RECORD, "input_slave": _RECORD}, extra=True),
+        "in": _object({"output_slave": _RECORD, "input_slave": _RECORD}, extra=True),
     })),
     "/controller/state": ("cranecat.ControllerState", _object({
         **_STAMP,
