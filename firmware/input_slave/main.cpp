@@ -2,25 +2,35 @@
 // TCA9548A, VL53L0X, MPU9250. Thin glue only: construct the adapters, arm the watchdog,
 // call InputApp::poll().
 #include <Arduino.h>
-#include <Wire.h>
 #include <avr/wdt.h>
 
 #include "arduino_glue.h"
+#if defined(CC_INPUT_BACKGROUND_I2C)
+#include "avr_twi_async.h"
+#endif
+#include "avr_twi_bus.h"
 #include "cranecat_pdo.h"
 #include "diag_channel.h"
 #include "input_app.h"
 #include "lan9252.h"
 #include "tilt_filter.h"
-#include "two_wire_bus.h"
 
 namespace {
 
 cc::ArduinoClock g_clock;
 cc::ArduinoSpi g_spi(9);  // EasyCAT chip select
 cc::UartSerialPort g_port;  // USART0 = USB serial (diag)
-// 400 kHz; a 600 us Wire timeout is above the longest transaction (14-byte IMU burst,
-// ~390 us) and keeps a hung transaction inside the 2 ms loop budget.
-cc::TwoWireBus g_wire(Wire, SDA, SCL, 400000UL, 600UL);
+// Polled TWI master at 400 kHz (no Wire library). The 450 us timeout bounds every single
+// wait (START, one address / data byte, STOP), not a whole transaction: 20x a 22.5 us
+// byte and more than the whole 390 us IMU burst, so a slave may stretch each byte by up
+// to ~400 us; a hung bus costs one 450 us wait plus the bus clear, inside the 2 ms loop.
+cc::AvrTwiBus g_wire(SDA, SCL, 400000UL, 450UL);
+#if defined(CC_INPUT_BACKGROUND_I2C)
+// The sample set as one transfer list from the TWI interrupt (same bus, same bound).
+// Build env input_slave_bg: ~1.8x the sets/s, but some iterations exceed the 2 ms budget
+// (docs/firmware-apps.md, "Figures"), so the default image stays synchronous.
+cc::AvrTwiAsync g_twiList(450UL);
+#endif
 cc::Lan9252 g_esc(g_spi, g_clock);
 cc::EepromStore g_eeprom;
 
@@ -49,7 +59,16 @@ void setup() {
   // VAL line spread over loop iterations, 4 fields per iteration (tools/fwbench:
   // a whole line would cost one iteration ~2 ms on the Mega, ~0.75 ms on the Uno).
   g_diag->setValFieldsPerCall(4);
-  static cc::InputApp app(g_wire, g_esc, g_eeprom, g_clock, g_diag);
+  cc::InputApp::Config cfg = cc::InputApp::defaultConfig();
+#if defined(CC_INPUT_BACKGROUND_I2C)
+  // Diag work (VAL chunk, STA, ESC, EVT lines) only in an iteration under 1 ms so far:
+  // with the sample set moving in the background most iterations are ~1 ms.
+  cfg.diagStartUs = 1000;
+#endif
+  static cc::InputApp app(g_wire, g_esc, g_eeprom, g_clock, g_diag, cfg);
+#if defined(CC_INPUT_BACKGROUND_I2C)
+  app.setAsync(&g_twiList);
+#endif
   g_app = &app;
 
   g_diag->begin(millis());
