@@ -12,6 +12,7 @@ from pathlib import Path
 
 from cranecat.cli.main import CliError
 from cranecat.cli.summary import DEFAULT_MAX_BUS_ERRORS, print_summary
+from cranecat.hmi.station import add_arguments as add_station_arguments
 
 DEFAULT_OUT = Path("out/demo")
 SCENARIO = "heave"
@@ -33,6 +34,7 @@ def register(subparsers, summary: str) -> None:
     p.add_argument("--max-bus-errors", type=int, default=DEFAULT_MAX_BUS_ERRORS, metavar="N",
                    help=f"exit 3 (bus fault) when more than N cycles had a wrong working counter "
                         f"(default {DEFAULT_MAX_BUS_ERRORS})")
+    add_station_arguments(p, "OUT/heave_CONTROLLER.mcap")
     p.set_defaults(func=run)
 
 
@@ -48,12 +50,19 @@ def run_simulation(args: argparse.Namespace, why: str) -> int:
     from .run import progress_printer
 
     print(f"cranecat demo: {why}; running the in-process simulation (cranecat sim) instead.")
-    result = simulate(SCENARIO, args.controller, dt=args.period_ms / 1000.0, duration_s=args.duration,
-                      progress=progress_printer("simulation"))
+    with _station(args) as hooks:
+        result = simulate(SCENARIO, args.controller, dt=args.period_ms / 1000.0, duration_s=args.duration,
+                          progress=progress_printer("simulation"), hooks=hooks, realtime=args.hmi)
     files = write_files(result.log, result.scenario,
                         {**result.summary, "transport": "in-process simulation"}, args.out)
     print_summary(result.summary, transport="in-process simulation", basis="true tool point", files=files)
     return 0
+
+
+def _station(args: argparse.Namespace):
+    from cranecat.hmi.station import operator_station, record_path
+
+    return operator_station(args, record_path(args, args.out / f"{SCENARIO}_{args.controller}.mcap"), "demo")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -94,10 +103,11 @@ def run(args: argparse.Namespace) -> int:
                   f"{emu.segment.emulator_iface}, SOEM master on {emu.iface}, period {args.period_ms:g} ms")
             for key, path in emu.diag_ports.items():
                 print(f"cranecat demo: {key} firmware diag on {path} (cranecat diag --port {path})")
-            result = run_session(emu.iface, mode="auto", heave=True, period_s=period_s,
-                                 controller=args.controller, duration_s=args.duration,
-                                 netns=emu.segment.namespace, out_dir=args.out, rt_priority=args.rt_priority,
-                                 progress=progress_printer("heave scenario over EtherCAT"))
+            with _station(args) as hooks:
+                result = run_session(emu.iface, mode="auto", heave=True, period_s=period_s,
+                                     controller=args.controller, duration_s=args.duration,
+                                     netns=emu.segment.namespace, out_dir=args.out, rt_priority=args.rt_priority,
+                                     progress=progress_printer("heave scenario over EtherCAT"), hooks=hooks)
     except NamespaceError as exc:
         return run_simulation(args, f"cannot create a network namespace ({exc})")
     except (EmulatorError, EtherCatError) as exc:

@@ -24,6 +24,7 @@ COMMANDS = [
     ("run", "run the control loop on a real (or emulated) EtherCAT segment"),
     ("diag", "live diagnostics of a slave over its USB serial port"),
     ("demo", "hardware-free crane session: emulated segment + real master + plant"),
+    ("log", "summary, CSV and plots of a recorded run (MCAP)"),
 ]
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 from cranecat.cli.main import CliError
 from cranecat.cli.paths import input_file, output_dir, positive_seconds
 from cranecat.cli.summary import DEFAULT_MAX_BUS_ERRORS, check_bus_faults, print_summary
+from cranecat.hmi.station import add_arguments as add_station_arguments
 
 
 def register(subparsers, summary: str) -> None:
@@ -48,6 +49,7 @@ def register(subparsers, summary: str) -> None:
     p.add_argument("--rt-priority", type=int, default=0, metavar="PRIO",
                    help="run the master at SCHED_FIFO priority PRIO (1..99, needs root); 0 = normal (default)")
     p.add_argument("--netns", metavar="NAME", help=argparse.SUPPRESS)  # master socket in a namespace (demo/tests)
+    add_station_arguments(p, "OUT/run_MODE_CONTROLLER.mcap, OUT = --out or out/run")
     p.set_defaults(func=run)
 
 
@@ -100,12 +102,17 @@ def run(args: argparse.Namespace) -> int:
 
     # EtherCatError and friends are CranecatErrors with their own exit codes (main() prints
     # them): no interface 1, segment mismatch / no OP 3, bad config 2.
-    result = run_session(
-        args.iface, mode=args.mode, heave=args.heave, period_s=args.period_ms / 1000.0,
-        controller=args.controller, config_file=args.config, duration_s=args.duration,
-        watchdog_ms=args.watchdog_ms, joystick=args.joystick, netns=args.netns, out_dir=args.out,
-        rt_priority=args.rt_priority, segment=args.segment,
-        operator=args.operator or ("gamepad" if args.joystick else None),
-        progress=progress_printer(f"{args.mode}{' + heave' if args.heave else ''} on {args.iface}"),
-    )
+    from cranecat.hmi.station import operator_station, record_path
+
+    recording = record_path(args, (args.out or Path("out/run")) / f"run_{args.mode}_{args.controller}.mcap")
+    with operator_station(args, recording, f"run on {args.iface}") as hooks:
+        result = run_session(
+            args.iface, mode=args.mode, heave=args.heave, period_s=args.period_ms / 1000.0,
+            controller=args.controller, config_file=args.config, duration_s=args.duration,
+            watchdog_ms=args.watchdog_ms, joystick=args.joystick, netns=args.netns, out_dir=args.out,
+            rt_priority=args.rt_priority, segment=args.segment,
+            operator=args.operator or ("gamepad" if args.joystick else None),
+            progress=progress_printer(f"{args.mode}{' + heave' if args.heave else ''} on {args.iface}"),
+            hooks=hooks,
+        )
     return report(result, f"EtherCAT on {args.iface}", args.max_bus_errors)

@@ -67,6 +67,7 @@ class EtherCatIO:
         self.outages: list[Outage] = []
         self._outage_start: tuple[int, float, int] | None = None  # cycle, time, wkc errors
         self._answered_at: float | None = None
+        self.last_frames: tuple | None = None
         # AL states are read every state_check_s even when the WKC is fine: a slave can drop
         # to SAFEOP+ERROR while its ESC still counts the LRW (as the emulator's does).
         self._check_every = max(1, round(state_check_s / bus.options.period_s))
@@ -110,8 +111,10 @@ class EtherCatIO:
         late = self._ticker.wait() if self._ticker else 0.0
         if self.box is not None:
             outputs = {**self.box.lamp_outputs(), **outputs}
-        result = self.bus.exchange(self._encode(outputs))
+        raw = self._encode(outputs)
+        result = self.bus.exchange(raw)
         replied_at = time.monotonic()   # before any recovery work of this cycle
+        self.last_frames = (raw, result)     # for the recorder: the bytes on the wire
         self.stats.record(result.wkc, result.expected_wkc, result.rtt_s, late)
         periodic = self.stats.cycles % self._check_every == 0
         if not result.ok or periodic or self.bus.degraded or getattr(self.bus, "silent", False):

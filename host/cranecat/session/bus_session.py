@@ -120,7 +120,7 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
                 watchdog_ms: float = 50.0, joystick: str | None = None, netns: str | None = None,
                 out_dir: Path | None = None, progress: Callable[[float, float], None] | None = None,
                 on_event: Callable | None = None, rt_priority: int | None = None,
-                segment: str = "bench", operator: str | None = None) -> SessionResult:
+                segment: str = "bench", operator: str | None = None, hooks=None) -> SessionResult:
     """`segment` "crane": all positions of esi/segment.yaml with the control box (operator
     "box" by default: its selectors and joysticks drive the crane, its lamps show the mode);
     "bench": our two slaves, operator "script" (or "gamepad" with `joystick`)."""
@@ -155,7 +155,7 @@ def run_session(iface: str, *, mode: str = "path", heave: bool = False, period_s
     try:
         with fifo_priority(rt_priority), ethercat_io(iface, options, netns=netns, on_event=on_event,
                                                      segment=segment, box=box) as io:
-            log = run_loop(io, ctrl, scenario, period_s, duration_s=duration_s, progress=progress)
+            log = run_loop(io, ctrl, scenario, period_s, duration_s=duration_s, progress=progress, hooks=hooks)
             bus_summary = io.stats.summary()
             events = [f"cycle {cycle}: {event}" for cycle, event in io.events]
     finally:

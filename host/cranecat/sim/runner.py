@@ -16,6 +16,7 @@ from .scenarios import Scenario, make_scenario
 # Each controller runs with the input firmware build it was made for: the seed's MA-32 tilt
 # average (env input_slave_ma32) or the cranecat complementary filter.
 FIRMWARE_FILTER = {"seed": "ma32", "cranecat": "complementary"}
+REALTIME_PRIORITY = 40      # SCHED_FIFO of a paced simulation's loop thread (as `cranecat demo`)
 
 
 @dataclass
@@ -29,7 +30,9 @@ def simulate(scenario: str, controller: str, *, dt: float = 0.01,
              plant: PlantParams | str | Path | None = None,
              config: ControlConfig | str | Path | None = None,
              duration_s: float | None = None, seed: int = 0, input_filter: str | None = None,
-             progress: Callable[[float, float], None] | None = None) -> SimResult:
+             progress: Callable[[float, float], None] | None = None, hooks=None,
+             realtime: bool = False) -> SimResult:
+    """`hooks`: see run_loop; `realtime`: one cycle per dt of wall-clock time (for the HMI)."""
     params = plant if isinstance(plant, PlantParams) else PlantParams.load(plant)
     if not isinstance(config, ControlConfig):
         config = ControlConfig.load(config, controller)
@@ -39,7 +42,16 @@ def simulate(scenario: str, controller: str, *, dt: float = 0.01,
     io = FirmwareIO(crane, input_filter or FIRMWARE_FILTER[controller], scen.faults)
     io.input_lost = list(scen.input_lost)
     try:
-        log = run_loop(io, ctrl, scen, dt, duration_s=duration_s, progress=progress)
+        if not realtime:
+            log = run_loop(io, ctrl, scen, dt, duration_s=duration_s, progress=progress, hooks=hooks)
+        else:
+            from cranecat.realtime import fifo_priority, steady_gc
+            from cranecat.hmi.pacing import PacedIO
+
+            # Paced like `cranecat run`: SCHED_FIFO when permitted, short GC pauses.
+            with fifo_priority(REALTIME_PRIORITY), steady_gc():
+                log = run_loop(PacedIO(io, dt), ctrl, scen, dt, duration_s=duration_s, progress=progress,
+                               hooks=hooks)
     finally:
         io.close()
     return SimResult(log=log, scenario=scen, summary=summary(log, scen))
