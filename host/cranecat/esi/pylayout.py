@@ -5,7 +5,7 @@ read it. One field per line keeps diffs of the generated file readable.
 """
 from __future__ import annotations
 
-from cranecat.esi.model import DIRECTIONS, Entry, Segment
+from cranecat.esi.model import DIRECTIONS, Device, Entry, Segment
 
 
 def _field(e: Entry) -> str:
@@ -20,6 +20,25 @@ def _field(e: Entry) -> str:
         parts.append(f"'bits': ({bits},)")
     parts.append(f"'description': {e.description!r}")
     return "{" + ", ".join(parts) + "}"
+
+
+def pdo_lines(dev: Device) -> list[str]:
+    """The `'pdos'` dict body of one device, shared by generated_layout and generated_segment."""
+    out: list[str] = []
+    for direction in DIRECTIONS:
+        pdo = dev.pdo(direction)
+        if pdo is None:
+            continue
+        out += [
+            f"            {direction!r}: {{",
+            f"                'index': 0x{pdo.index:04X},",
+            f"                'name': {pdo.name!r},",
+            f"                'size': {pdo.size},",
+            "                'fields': (",
+        ]
+        out += [f"                    {_field(e)}," for e in pdo.entries]
+        out += ["                ),", "            },"]
+    return out
 
 
 def render(segment: Segment, source_name: str) -> str:
@@ -45,19 +64,7 @@ def render(segment: Segment, source_name: str) -> str:
             f"        'position': {dev.position},",
             "        'pdos': {",
         ]
-        for direction in DIRECTIONS:
-            pdo = dev.pdo(direction)
-            if pdo is None:
-                continue
-            out += [
-                f"            {direction!r}: {{",
-                f"                'index': 0x{pdo.index:04X},",
-                f"                'name': {pdo.name!r},",
-                f"                'size': {pdo.size},",
-                "                'fields': (",
-            ]
-            out += [f"                    {_field(e)}," for e in pdo.entries]
-            out += ["                ),", "            },"]
+        out += pdo_lines(dev)
         out += ["        },", "    },"]
     out += ["}", ""]
     return "\n".join(out)

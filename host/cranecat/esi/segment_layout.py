@@ -6,8 +6,7 @@ generated_layout.py.
 """
 from __future__ import annotations
 
-from cranecat.esi.model import DIRECTIONS
-from cranecat.esi.pylayout import _field
+from cranecat.esi.pylayout import pdo_lines
 from cranecat.esi.segment_spec import BusSpec
 
 
@@ -45,19 +44,7 @@ def render(bus: BusSpec, source_name: str) -> str:
             f"        'pdo_indices': ({''.join(f'0x{p.index:04X}, ' for p in dev.all_pdos).rstrip()}),",
             "        'pdos': {",
         ]
-        for direction in DIRECTIONS:
-            pdo = dev.pdo(direction)
-            if pdo is None:
-                continue
-            out += [
-                f"            {direction!r}: {{",
-                f"                'index': 0x{pdo.index:04X},",
-                f"                'name': {pdo.name!r},",
-                f"                'size': {pdo.size},",
-                "                'fields': (",
-            ]
-            out += [f"                    {_field(e)}," for e in pdo.entries]
-            out += ["                ),", "            },"]
+        out += pdo_lines(dev)
         out += ["        },", "    },"]
     out += ["}", "", "SIGNALS = {"]
     for sig in bus.signals:
