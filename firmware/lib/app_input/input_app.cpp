@@ -4,12 +4,12 @@
 #include <string.h>
 
 #include "diag_channel.h"
+#include "tilt_math.h"
 
 namespace cc {
 
 namespace {
 
-const float kRadToDeg = 57.2957795131f;
 const float kRadPerCount = 6.28318530718f / 4096.0f;
 const uint8_t kMaxDiagSkips = 3;       // synchronous steps
 const uint8_t kMaxDiagSkipsAsync = 8;  // background lists (every iteration is ~1 ms)
@@ -55,7 +55,10 @@ InputApp::InputApp(I2cBus& bus, Esc& esc, NvStore& nv, const Clock& clock,
   enc_[0] = &enc1_;
   enc_[1] = &enc2_;
   enc_[2] = &enc3_;
-  for (uint8_t i = 0; i < kEncoders; ++i) listEnc_[i] = 0xFF;
+  for (uint8_t i = 0; i < kEncoders; ++i) {
+    encSkipped_[i] = false;
+    muxMask_[i] = (uint8_t)(1u << enc_[i]->channel());
+  }
   memset(&tx_, 0, sizeof tx_);
   memset(&rx_, 0, sizeof rx_);
   memset(sentStatus_, 0, sizeof sentStatus_);
@@ -68,6 +71,7 @@ InputApp::InputApp(I2cBus& bus, Esc& esc, NvStore& nv, const Clock& clock,
 void InputApp::begin() {
   // Persisted rest-position zero; without one, the first reading is the zero (seed
   // behaviour: pose at power-up), flagged by zero_valid = 0.
+  dpsPerLsb_ = 1.0f / imu_.gyroLsbPerDps();
   zeroValid_ = zeros_.load(offset_);
   for (uint8_t i = 0; i < kEncoders; ++i) offsetSet_[i] = zeroValid_;
   tof_.begin();
@@ -147,12 +151,14 @@ void InputApp::finishSave(uint32_t now) {
     diag_->event(now / 1000u, diag::Source::Eeprom, zeroValid_ ? diag::State::Ok : diag::State::Fail);
 }
 
+// The filter for one IMU sample (every set): pitch in integer arithmetic, rate scaled by
+// a multiplication. The roll is only published, so fillValues() computes it.
 void InputApp::imuSample(uint32_t now) {
   const ImuSample& s = imu_.sample();
-  const float ax = (float)s.ax, ay = (float)s.ay, az = (float)s.az;
-  rollDeg_ = atan2f(ay, az) * kRadToDeg;
-  pitchDeg_ = atan2f(-ax, sqrtf(ay * ay + az * az)) * kRadToDeg;
-  rateDps_ = (float)s.gy / imu_.gyroLsbPerDps();  // rotation about y = pitch rate
+  pitchDeg_ = (float)tilt_math::pitchDegQ10(s.ax, s.ay, s.az) * (1.0f / 1024.0f);
+  rollAy_ = s.ay;
+  rollAz_ = s.az;
+  rateDps_ = (float)s.gy * dpsPerLsb_;  // rotation about y = pitch rate
   const float dt = imuHaveTime_ ? (float)(uint32_t)(now - lastImuUs_) * 1e-6f : 0.0f;
   lastImuUs_ = now;
   imuHaveTime_ = true;
@@ -202,74 +208,110 @@ bool hangs(I2cStatus s) {
 }
 }  // namespace
 
-// Synchronous steps before the next list: the ToF when due (poll while ranging, every
-// pass while it initialises), and one encoder or the IMU if it needs more than its plain
-// read (round robin, so one that keeps needing it cannot starve the others). Bounded:
-// a ToF step stays under ~0.65 ms, the other under ~0.3 ms. True if either ran.
+// A sensor needs a synchronous step (bus idle, no list in flight): the ToF while it
+// initialises or, backing off, when its poll is due (ranging, its steps are listed), an
+// encoder that cannot be listed for another
+// reason than its back-off wait (the mux backs off: update() retries the select), the
+// IMU when its next update is not the plain burst (init, health check, back-off).
+bool InputApp::needsSlowStep(uint32_t now) const {
+  if (tof_.state() == Vl53l0x::State::Init ||
+      (!tof_.ranging() && (uint32_t)(now - lastTofPollUs_) >= cfg_.tofPollUs))
+    return true;
+  for (uint8_t i = 0; i < kEncoders; ++i)
+    if (encSkipped_[i] && !enc_[i]->backingOff()) return true;
+  return !imu_.burstDue();
+}
+
+// The synchronous steps with the bus idle: the ToF when due, and one encoder or the IMU
+// if it needs more than its listed read (round robin, so one that keeps needing it
+// cannot starve the others). Bounded: a ToF step stays under ~0.65 ms, the other under
+// ~0.3 ms. True if either ran.
 bool InputApp::slowStep(uint32_t now) {
   bool ran = false;
-  if (tof_.state() == Vl53l0x::State::Init || (uint32_t)(now - lastTofPollUs_) >= cfg_.tofPollUs) {
+  if (tof_.state() == Vl53l0x::State::Init ||
+      (!tof_.ranging() && (uint32_t)(now - lastTofPollUs_) >= cfg_.tofPollUs)) {
     runStep(kStepTof, now);
     ran = true;
   }
-  // Encoders plan their read in startList(); a backing-off one needs update() here to
-  // retry at its time (it returns at once until then).
   for (uint8_t k = 0; k < kEncoders + 1; ++k) {
     const uint8_t c = (uint8_t)((slowNext_ + k) % (kEncoders + 1));
-    const bool need = c < kEncoders ? listEnc_[c] == 0xFF : !imu_.burstDue();
+    const bool need = c < kEncoders ? encSkipped_[c] && !enc_[c]->backingOff() : !imu_.burstDue();
     if (!need) continue;
     slowNext_ = (uint8_t)((c + 1) % (kEncoders + 1));
     runStep(c < kEncoders ? c : (uint8_t)kStepImu, clock_.micros());
+    if (c < kEncoders) encSkipped_[c] = false;
     return true;
   }
   return ran;
 }
 
-void InputApp::startList() {
-  listLen_ = 0;
+// One sample set as a transfer list into slot s; false if there is nothing to list.
+bool InputApp::planSlot(Slot& s) {
+  s.n = 0;
   for (uint8_t i = 0; i < kEncoders; ++i) {
-    listEnc_[i] = 0xFF;
+    s.enc[i] = 0xFF;
     uint8_t len = 0;
-    if (!enc_[i]->planRead(&encReg_[i], &len)) continue;
-    listEnc_[i] = listLen_;
-    muxMask_[i] = (uint8_t)(1u << enc_[i]->channel());
-    I2cXfer& sel = list_[listLen_++];
+    encSkipped_[i] = !enc_[i]->planRead(&s.encReg[i], &len, &s.encKind[i]);
+    if (encSkipped_[i]) continue;
+    s.enc[i] = s.n;
+    I2cXfer& sel = s.x[s.n++];
     sel.addr = mux_.address();
     sel.w = &muxMask_[i];
     sel.wlen = 1;
     sel.r = 0;
     sel.rlen = 0;
-    I2cXfer& rd = list_[listLen_++];
+    I2cXfer& rd = s.x[s.n++];
     rd.addr = As5600::kAddress;
-    const bool pointer = encReg_[i] != As5600::kNoPointerWrite;
-    rd.w = pointer ? &encReg_[i] : 0;
+    const bool pointer = s.encReg[i] != As5600::kNoPointerWrite;
+    rd.w = pointer ? &s.encReg[i] : 0;
     rd.wlen = pointer ? 1 : 0;
-    rd.r = encBuf_[i];
+    rd.r = s.encBuf[i];
     rd.rlen = len;
   }
-  listImu_ = 0xFF;
+  s.imu = 0xFF;
   if (imu_.burstDue()) {
     static const uint8_t kReg = kRegAccelXoutH;
-    listImu_ = listLen_;
-    I2cXfer& b = list_[listLen_++];
+    s.imu = s.n;
+    I2cXfer& b = s.x[s.n++];
     b.addr = Mpu9250::kDefaultAddress;
     b.w = &kReg;
     b.wlen = 1;
-    b.r = imuBuf_;
+    b.r = s.imuBuf;
     b.rlen = 14;
   }
-  for (uint8_t i = 0; i < listLen_; ++i) list_[i].status = I2cStatus::NotReady;
-  listRunning_ = listLen_ != 0 && async_->startList(list_, listLen_);
+  // The ToF while ranging: its status poll when due, the steps after a range is ready at
+  // once; one at a time (the next one depends on this one's result).
+  s.tof = 0xFF;
+  const uint32_t now = clock_.micros();
+  if (!tofListed_ && tof_.ranging() &&
+      (tof_.state() != Vl53l0x::State::Ranging || (uint32_t)(now - lastTofPollUs_) >= cfg_.tofPollUs)) {
+    uint8_t wlen = 0, rlen = 0;
+    if (tof_.planStep(s.tofW, &wlen, &rlen)) {
+      if (tof_.state() == Vl53l0x::State::Ranging) lastTofPollUs_ = now;
+      tofListed_ = true;
+      s.tof = s.n;
+      I2cXfer& t = s.x[s.n++];
+      t.addr = tof_.address();
+      t.w = s.tofW;
+      t.wlen = wlen;
+      t.r = s.tofBuf;
+      t.rlen = rlen;
+    }
+  }
+  for (uint8_t i = 0; i < s.n; ++i) s.x[i].status = I2cStatus::NotReady;
+  return s.n != 0;
 }
 
-// The list has run: every result to its driver, as the synchronous steps would.
-void InputApp::finishList() {
+// A list has run: every result to its driver as the synchronous steps would, the IMU
+// sample through the filter. True if a transaction left the bus hung.
+bool InputApp::finishSlot(Slot& s) {
   bool hung = false;
-  for (uint8_t i = 0; i < listLen_; ++i) hung = hung || hangs(list_[i].status);
+  for (uint8_t i = 0; i < s.n; ++i) hung = hung || hangs(s.x[i].status);
   for (uint8_t i = 0; i < kEncoders; ++i) {
-    const uint8_t k = listEnc_[i];
+    const uint8_t k = s.enc[i];
     if (k == 0xFF) continue;
-    if (ok(enc_[i]->finishPlannedRead(list_[k].status, list_[k + 1].status, encBuf_[i]))) {
+    if (ok(enc_[i]->finishPlannedRead(s.encKind[i], s.x[k].status, s.x[k + 1].status,
+                                      s.encBuf[i]))) {
       freshThisSet_ = true;
       if (!offsetSet_[i]) {
         offset_[i] = enc_[i]->accumulated();
@@ -277,52 +319,61 @@ void InputApp::finishList() {
       }
     }
   }
-  if (listImu_ != 0xFF && ok(imu_.finishBurst(list_[listImu_].status, imuBuf_)) &&
-      imu_.fresh()) {
+  if (s.imu != 0xFF && ok(imu_.finishBurst(s.x[s.imu].status, s.imuBuf)) && imu_.fresh()) {
     freshThisSet_ = true;
-    imuPending_ = true;  // filtered once the next list runs
+    imuSample(clock_.micros());
   }
-  if (hung) bus_.clearBus();  // as RecoveringI2cBus does after a hung transaction
+  if (s.tof != 0xFF) {
+    tofListed_ = false;
+    tof_.finishStep(s.x[s.tof].status, s.tofBuf);
+    uint16_t mm;
+    if (tof_.takeRange(&mm) && tof_.rangeValid()) {
+      tofMm_ = (float)mm;
+      tofFresh_ = true;
+    }
+  }
+  return hung;
 }
 
-// Sensors with background lists: finish the list that has run, one synchronous step if a
-// sensor needs one, the next list at once; the CPU work follows while it runs. The set's
-// own CPU work (tilt filter, PDO values) is not done in an iteration that exchanged with
-// the ESC (exchanged): it waits for the next one, so no iteration carries both.
-void InputApp::pollSensorsAsync(uint32_t now, bool exchanged) {
-  bool completed = false;
-  if (setReady_ && !exchanged) {
-    completeSet(now);
-    completed = true;
+// Sensors with background lists: finish every list that has run (each one a set), keep
+// two lists in flight (the bus starts the queued one the moment the running one ends).
+// When a sensor needs a synchronous step, no new list is planned; once the bus is idle
+// the step runs and listing resumes.
+void InputApp::pollSensorsAsync() {
+  async_->busy();  // ends a hung list (its deadline)
+  bool hung = false;
+  while (inFlight_ != 0 && async_->listsDone() != listsSeen_) {
+    ++listsSeen_;
+    hung = finishSlot(slot_[head_]) || hung;
+    head_ ^= 1u;
+    --inFlight_;
+    setDone(clock_.micros());
   }
-  if (listRunning_ && async_->busy()) return;
-  if (setReady_) return;  // one set's CPU work per iteration: this list waits a little
-  const bool done = listRunning_;
-  listRunning_ = false;
-  if (done) {
-    finishList();
-    setReady_ = true;
+  if (hung && inFlight_ == 0) bus_.clearBus();  // as RecoveringI2cBus does after a hang
+  const uint32_t now = clock_.micros();
+  if (!planStopped_ && needsSlowStep(now)) planStopped_ = true;
+  if (planStopped_) {
+    if (inFlight_ != 0) return;
+    planStopped_ = false;
+    const uint32_t s0 = clock_.micros();
+    const bool slow = slowStep(s0);
+    busUsThisIter_ = clock_.micros() - s0;
+    bool listed = false;
+    if (!bus_.stuck()) {  // a stuck bus: the synchronous steps retry the clear
+      Slot& s = slot_[head_];
+      listed = planSlot(s) && async_->startList(s.x, s.n);
+      if (listed) ++inFlight_;
+    }
+    // With nothing to list (every sensor down or coming up), a set is complete after each
+    // synchronous step, so the PDO still moves.
+    if (!listed && slow) setDone(clock_.micros());
+    return;
   }
-  // A synchronous step before the next list (a ToF range read here joins this set).
-  const uint32_t s0 = clock_.micros();
-  const bool slow = slowStep(s0);
-  busUsThisIter_ = clock_.micros() - s0;
-  if (!bus_.stuck()) startList();  // a stuck bus: the synchronous steps retry the clear
-  if (setReady_ && !exchanged && !completed) completeSet(now);
-  // With nothing to list (every sensor down or coming up), a set is complete after each
-  // synchronous step, so the PDO still moves.
-  if (!done && !listRunning_ && slow && !setReady_) setDone(clock_.micros());
-}
-
-// The filter for the set's IMU sample (the bus already moves the next list), then the
-// set's PDO values.
-void InputApp::completeSet(uint32_t now) {
-  setReady_ = false;
-  if (imuPending_) {
-    imuPending_ = false;
-    imuSample(now);
+  while (inFlight_ < 2 && !bus_.stuck()) {
+    Slot& s = slot_[(uint8_t)((head_ + inFlight_) & 1u)];
+    if (!planSlot(s) || !async_->startList(s.x, s.n)) break;
+    ++inFlight_;
   }
-  setDone(clock_.micros());
 }
 
 // Encoders 1..3 and the IMU have each had their step: publish the set.
@@ -333,7 +384,7 @@ void InputApp::setDone(uint32_t now) {
   cycleUs_ = d > 0xFFFFu ? (uint16_t)0xFFFFu : (uint16_t)d;
   ++cycles_;
   cycleStartUs_ = now;
-  fillValues();
+  valuesDue_ = true;  // filled when published (exchange, diag): the last set's values
 }
 
 uint16_t InputApp::health() const {
@@ -353,6 +404,7 @@ uint16_t InputApp::health() const {
 
 // The measured values of one sample set (only when a set completes).
 void InputApp::fillValues() {
+  valuesDue_ = false;
   tx_.sample_counter = samples_;
   const float r1 = offsetSet_[0] ? (float)(enc1_.accumulated() - offset_[0]) * kRadPerCount : 0.0f;
   const float r2 = offsetSet_[1] ? (float)(enc2_.accumulated() - offset_[1]) * kRadPerCount : 0.0f;
@@ -363,7 +415,7 @@ void InputApp::fillValues() {
   tx_.encoder3_rad = r3;
   tx_.tof_mm = tofMm_;
   tx_.tilt_deg = tiltDeg_;
-  tx_.accel_roll_deg = rollDeg_;
+  tx_.accel_roll_deg = (float)tilt_math::rollDegQ10(rollAy_, rollAz_) * (1.0f / 1024.0f);
   tx_.accel_pitch_deg = pitchDeg_;
   tx_.gyro_rate_dps = rateDps_;
   tx_.cycle_us = cycleUs_;
@@ -442,10 +494,11 @@ void InputApp::reportChanges(uint32_t ms, uint16_t h) {
 
 void InputApp::poll() {
   const uint32_t t0 = clock_.micros();
-  bool exchanged = false;
   // Publish what the previous iteration produced, only when there is something new (or
   // the gap is getting long: commands, ESC status, PDI bring-up).
-  if (publishPending_ || (uint32_t)(t0 - lastPublishUs_) >= cfg_.maxPublishGapUs) {
+  const uint32_t gap = t0 - lastPublishUs_;
+  if ((publishPending_ && gap >= cfg_.minPublishGapUs) || gap >= cfg_.maxPublishGapUs) {
+    if (valuesDue_) fillValues();
     uint8_t rxBuf[sizeof(cc_input_slave_rx_t)];
     esc_.exchange(reinterpret_cast<const uint8_t*>(&tx_), (uint8_t)sizeof tx_, rxBuf,
                   (uint8_t)sizeof rxBuf);
@@ -453,7 +506,6 @@ void InputApp::poll() {
     memcpy(sentStatus_, reinterpret_cast<const uint8_t*>(&tx_) + kStatusOffset, kStatusLen);
     publishPending_ = false;
     lastPublishUs_ = t0;
-    exchanged = true;
   }
 
   handleCommand(clock_.micros());
@@ -462,7 +514,7 @@ void InputApp::poll() {
   uint32_t s1;
   if (async_) {
     const uint32_t before = cycles_;
-    pollSensorsAsync(clock_.micros(), exchanged);
+    pollSensorsAsync();
     setFilled = cycles_ != before;
     s1 = clock_.micros();
   } else {
@@ -513,6 +565,7 @@ void InputApp::poll() {
     const EscSnapshot& s = esc_.snapshot();
     diag_->esc(ms, (uint8_t)s.alStatus, s.alStatusCode, s.watchdogOk);
     const bool valBefore = diag_->valuesInProgress();
+    if (valuesDue_) fillValues();
     diag_->publish(ms, tx_);
     // A VAL line that just completed had its last chunk here: the STA / ESC lines it held
     // back (diag poll) go in the next diag iteration, not on top of it.

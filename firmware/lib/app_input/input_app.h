@@ -63,6 +63,7 @@ class InputApp {
 
   struct Config {
     uint32_t tofPollUs;       // VL53L0X poll interval while ranging (it ranges every ~33 ms)
+    uint32_t minPublishGapUs; // ESC exchange at most this often (a new set or status waits)
     uint32_t maxPublishGapUs; // ESC exchange at least this often, fresh data or not
     uint32_t diagStartUs;     // diag work only while the iteration is shorter than this
     float tiltTauS;           // complementary filter time constant
@@ -70,6 +71,7 @@ class InputApp {
   static Config defaultConfig() {
     Config c;
     c.tofPollUs = 4000;
+    c.minPublishGapUs = 1000;
     c.maxPublishGapUs = 2000;
     c.diagStartUs = 500;
     c.tiltTauS = 0.5f;
@@ -100,17 +102,30 @@ class InputApp {
   void resetWorst() { worstIterUs_ = 0; }
 
  private:
+  struct Slot {
+    I2cXfer x[kEncoders * 2 + 2];
+    uint8_t n;
+    uint8_t enc[kEncoders];      // index of the encoder's select in x, 0xFF = not in it
+    uint8_t encKind[kEncoders];  // As5600::planRead()'s kind
+    uint8_t encReg[kEncoders];
+    uint8_t encBuf[kEncoders][3];
+    uint8_t imu;                 // index of the burst in x, 0xFF = not in it
+    uint8_t imuBuf[14];
+    uint8_t tof;                 // index of the ToF ranging step in x, 0xFF = not in it
+    uint8_t tofW[2];
+    uint8_t tofBuf[2];
+  };
   enum Step : uint8_t { kStepEnc1, kStepEnc2, kStepEnc3, kStepImu, kStepTof };
 
   void handleCommand(uint32_t now);
   void finishSave(uint32_t now);
   void reinitSensors();
   void runStep(uint8_t step, uint32_t now);
-  void pollSensorsAsync(uint32_t now, bool exchanged);
-  void completeSet(uint32_t now);
+  void pollSensorsAsync();
+  bool needsSlowStep(uint32_t now) const;
   bool slowStep(uint32_t now);
-  void startList();
-  void finishList();
+  bool planSlot(Slot& s);
+  bool finishSlot(Slot& s);
   void imuSample(uint32_t now);
   void setDone(uint32_t now);
   void fillValues();
@@ -158,26 +173,27 @@ class InputApp {
   uint32_t lastImuUs_ = 0;
   bool imuHaveTime_ = false;
   bool freshThisSet_ = false;
+  bool valuesDue_ = false;  // a set completed since fillValues()
   bool tofFresh_ = false;
   float tofMm_ = 0.0f;
-  float tiltDeg_ = 0.0f, rollDeg_ = 0.0f, pitchDeg_ = 0.0f, rateDps_ = 0.0f;
+  float tiltDeg_ = 0.0f, pitchDeg_ = 0.0f, rateDps_ = 0.0f;
+  float dpsPerLsb_ = 0.0f;
+  int16_t rollAy_ = 0, rollAz_ = 0;  // the last sample's axes for the published roll
   uint32_t samples_ = 0;
   uint32_t cycles_ = 0;
   uint16_t cycleUs_ = 0;
 
-  // background sample set: list_ = [select, angle] x fast encoders + IMU burst
+  // background sample sets: two lists, one running and one queued behind it, so the bus
+  // runs back to back; each = [select, angle] x listed encoders + IMU burst
   I2cAsync* async_ = 0;
-  I2cXfer list_[kEncoders * 2 + 1];
-  uint8_t listLen_ = 0;
-  bool listRunning_ = false;
-  uint8_t listEnc_[kEncoders];  // index of the encoder's select in list_, 0xFF = not in it
-  uint8_t listImu_ = 0xFF;
+  Slot slot_[2];
+  uint8_t head_ = 0;      // oldest slot in flight
+  uint8_t inFlight_ = 0;  // lists started and not yet finished (0..2)
+  uint8_t listsSeen_ = 0; // async_->listsDone() at the last look
   uint8_t muxMask_[kEncoders];
-  uint8_t encReg_[kEncoders];
-  uint8_t encBuf_[kEncoders][3];
-  bool imuPending_ = false;  // a burst sample waiting for the filter
-  bool setReady_ = false;    // a list has run; its set waits for completeSet()
-  uint8_t imuBuf_[14];
+  bool encSkipped_[kEncoders];  // planRead() gave nothing in the last plan
+  bool tofListed_ = false;     // a ToF step is in a list in flight
+  bool planStopped_ = false;  // a sensor needs a synchronous step: no new list until it ran
   uint8_t slowNext_ = 0;  // round robin over the sensors that need a synchronous step
 
   uint32_t lastIterUs_ = 0;

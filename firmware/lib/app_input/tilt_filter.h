@@ -4,6 +4,9 @@
 //   pitch, tilt += dt * rate; tilt += k * (accel - tilt) with k = dt / (tau + dt).
 //   Gyro noise/bias are low-passed away with time constant tau, accelerometer noise and
 //   linear accelerations are high-passed away, and the estimate has (nearly) no lag.
+//   k is evaluated without a division (soft-float on the AVR) as x (1 - x (1 - x)),
+//   x = dt / tau, the series of x / (1 + x) (relative error x^3: 1e-8 at the slave's
+//   ~1 ms); above x = 1/16 (long sample gaps) it divides.
 // MovingAverageTilt: the seed's 32-sample moving average of the accelerometer pitch
 //   (build option CC_TILT_FILTER_MA32); group delay 15.5 samples.
 #pragma once
@@ -13,7 +16,7 @@ namespace cc {
 
 class ComplementaryTilt {
  public:
-  explicit ComplementaryTilt(float tauS = 0.5f) : tau_(tauS) {}
+  explicit ComplementaryTilt(float tauS = 0.5f) : tau_(tauS), invTau_(1.0f / tauS) {}
   void reset() { init_ = false; }
   // accelDeg: accelerometer pitch; rateDps: gyro rate about the pitch axis; dt in s.
   float update(float accelDeg, float rateDps, float dtS) {
@@ -24,7 +27,8 @@ class ComplementaryTilt {
       return est_;
     }
     est_ += rateDps * dtS;
-    const float k = dtS / (tau_ + dtS);
+    const float x = dtS * invTau_;
+    const float k = x < 0.0625f ? x * (1.0f - x * (1.0f - x)) : dtS / (tau_ + dtS);
     est_ += k * (accelDeg - est_);
     return est_;
   }
@@ -32,6 +36,7 @@ class ComplementaryTilt {
 
  private:
   float tau_;
+  float invTau_;
   float est_ = 0.0f;
   bool init_ = false;
 };

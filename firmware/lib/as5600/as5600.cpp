@@ -39,6 +39,7 @@ I2cStatus As5600::fail(I2cStatus s) {
   haveStatus_ = false;       // ... and its magnet state is unknown until re-read
   backingOff_ = true;
   retryAtUs_ = clock_.micros() + cfg_.retryUs;
+  gen_ = (uint8_t)((gen_ + 1u) & 0x3Fu);
   return s;
 }
 
@@ -106,11 +107,11 @@ I2cStatus As5600::update() {
     s = bus_.writeRead(kAddress, &reg, 1, b, 2);
   }
   if (s != I2cStatus::Ok) return fail(s);
+  if (kind == kReadAnchor) pointerAnchored_ = true;
   return afterRead(kind, b);
 }
 
-bool As5600::planRead(uint8_t* reg, uint8_t* len) {
-  planned_ = kReadNone;
+bool As5600::planRead(uint8_t* reg, uint8_t* len, uint8_t* kind) {
   if (backingOff_) {
     if (!timeReached(clock_.micros(), retryAtUs_)) return false;
     backingOff_ = false;
@@ -118,37 +119,41 @@ bool As5600::planRead(uint8_t* reg, uint8_t* len) {
   if (mux_ && !mux_->canSelect()) return false;
   const bool withStatus = cfg_.statusInterval != 0 &&
                           (uint8_t)(updates_ + cfg_.statusPhase) % cfg_.statusInterval == 0;
+  ++updates_;
+  if (cfg_.statusInterval != 0 && updates_ >= cfg_.statusInterval) updates_ = 0;
+  uint8_t k;
   if (withStatus || !haveStatus_) {
-    planned_ = kReadStatus;
+    k = kReadStatus;
     *reg = kRegStatus;
     *len = 3;
+    pointerAnchored_ = false;  // the read moves the pointer on: the next plan anchors
   } else if (pointerAnchored_) {
-    planned_ = kReadPlain;
+    k = kReadPlain;
     *reg = kNoPointerWrite;
     *len = 2;
   } else {
-    planned_ = kReadAnchor;
+    k = kReadAnchor;
     *reg = kRegRawAngle;
     *len = 2;
+    pointerAnchored_ = true;
   }
+  *kind = (uint8_t)(k | (uint8_t)(gen_ << 2));
   return true;
 }
 
-I2cStatus As5600::finishPlannedRead(I2cStatus selectStatus, I2cStatus readStatus,
-                                    const uint8_t* b) {
-  const uint8_t kind = planned_;
-  planned_ = kReadNone;
-  if (kind == kReadNone || backingOff_) return I2cStatus::NotReady;  // failed meanwhile
-  // not run (the list ended at an earlier hung transaction): no update happened
-  if (selectStatus == I2cStatus::NotReady || readStatus == I2cStatus::NotReady)
+I2cStatus As5600::finishPlannedRead(uint8_t planned, I2cStatus selectStatus,
+                                    I2cStatus readStatus, const uint8_t* b) {
+  const uint8_t kind = (uint8_t)(planned & 3u);
+  if ((uint8_t)(planned >> 2) != gen_) return I2cStatus::NotReady;  // failed meanwhile
+  // not run (the list ended at an earlier hung transaction): the pointer is unknown
+  if (selectStatus == I2cStatus::NotReady || readStatus == I2cStatus::NotReady) {
+    pointerAnchored_ = false;
     return I2cStatus::NotReady;
-  ++updates_;
-  if (cfg_.statusInterval != 0 && updates_ >= cfg_.statusInterval) updates_ = 0;
+  }
   if (mux_) {
     mux_->noteSelect((uint8_t)(1u << channel_), selectStatus);
     if (selectStatus != I2cStatus::Ok) return fail(selectStatus);
   }
-  if (kind == kReadStatus) pointerAnchored_ = false;  // read started at STATUS
   if (readStatus != I2cStatus::Ok) return fail(readStatus);
   return afterRead(kind, b);
 }
@@ -162,7 +167,6 @@ I2cStatus As5600::afterRead(uint8_t kind, const uint8_t* b) {
     haveStatus_ = true;
     raw = (uint16_t)((uint16_t)b[1] << 8 | b[2]);
   } else {
-    if (kind == kReadAnchor) pointerAnchored_ = true;
     raw = (uint16_t)((uint16_t)b[0] << 8 | b[1]);
   }
   if (magnet_ == Magnet::NotDetected) {

@@ -56,15 +56,21 @@ class As5600 {
   // Returns Ok on a good read, NotReady while backing off after a failure (value held),
   // or the failure status.
   I2cStatus update();
-  // Split phase (a background transfer list moves the bytes): planRead() gives the read
-  // the next update() makes after its mux select (*reg = the register written first, or
-  // kNoPointerWrite for the plain 2-byte read; *len bytes), false while backing off or
-  // while the mux is (update() then handles it). finishPlannedRead() is that update()
-  // with the select's and the read's status and the bytes read.
+  // Split phase (background transfer lists move the bytes; up to two reads may be
+  // planned before the first is finished): planRead() gives the read the next update()
+  // would make after its mux select (*reg = the register written first, or
+  // kNoPointerWrite for the plain 2-byte read; *len bytes; *kind for the finish) and
+  // counts it, false while backing off or while the mux is (update() then handles it).
+  // The pointer state is tracked at plan time, so a read planned behind a STATUS read
+  // anchors the pointer again. finishPlannedRead() is that update() with the select's
+  // and the read's status and the bytes read; a read planned before a failure that is
+  // finished after it is dropped (NotReady), as its data came from a faulted chip.
   static const uint8_t kNoPointerWrite = 0xFF;
-  bool planRead(uint8_t* reg, uint8_t* len);
-  I2cStatus finishPlannedRead(I2cStatus selectStatus, I2cStatus readStatus, const uint8_t* b);
+  bool planRead(uint8_t* reg, uint8_t* len, uint8_t* kind);
+  I2cStatus finishPlannedRead(uint8_t kind, I2cStatus selectStatus, I2cStatus readStatus,
+                              const uint8_t* b);
   uint8_t channel() const { return channel_; }
+  bool backingOff() const { return backingOff_; }  // waiting to retry: update() returns at once
 
   // AGC + MAGNITUDE (+ STATUS) in one burst; for diagnostics, not every cycle.
   I2cStatus readDiagnostics();
@@ -90,7 +96,6 @@ class As5600 {
   I2cStatus accept(uint16_t raw);
   I2cStatus afterRead(uint8_t kind, const uint8_t* b);
   enum : uint8_t { kReadStatus, kReadPlain, kReadAnchor, kReadNone };
-  uint8_t planned_ = kReadNone;
   static int16_t wrapStep(uint16_t from, uint16_t to);
 
   I2cBus& bus_;
@@ -108,6 +113,7 @@ class As5600 {
   uint8_t agc_ = 0;
   uint8_t updates_ = 0;
   uint32_t retryAtUs_ = 0;
+  uint8_t gen_ = 0;  // counts fail()s; a planned read carries it, one from before is dropped
   Magnet magnet_ = Magnet::NotDetected;
   I2cStatus last_ = I2cStatus::NotReady;
   bool haveReading_ = false;

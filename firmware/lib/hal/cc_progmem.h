@@ -6,7 +6,9 @@
 #include <avr/pgmspace.h>
 #define CC_PROGMEM PROGMEM
 #define CC_PGM_BYTE(p) pgm_read_byte(p)
+#define CC_PGM_WORD(p) pgm_read_word(p)
 #else
 #define CC_PROGMEM
 #define CC_PGM_BYTE(p) (*(const uint8_t*)(p))
+#define CC_PGM_WORD(p) (*(const uint16_t*)(p))
 #endif

@@ -1,5 +1,7 @@
 // Background I2C transfer lists: the bus moves the bytes of several transactions while
-// the CPU does other work. AVR: AvrTwiBus runs the list from the TWI interrupt; host:
+// the CPU does other work. A second list may be queued while one runs: it starts the
+// moment the first ends, so the bus never waits for the CPU between two lists.
+// AVR: AvrTwiAsync runs the lists from the TWI interrupt; host:
 // ImmediateI2cAsync runs it on any I2cBus inside startList() (the emulated bus advances
 // the virtual clock by its bus time, so nothing overlaps there; results are the same).
 #pragma once
@@ -24,12 +26,16 @@ struct I2cXfer {
 
 class I2cAsync {
  public:
-  // Starts the list; the list and its buffers must stay untouched until busy() is false.
-  // False (nothing started) while a list is still running.
+  // Starts the list, or queues it behind the one running; the list and its buffers stay
+  // untouched until listsDone() has counted it. False (nothing started) while one list
+  // runs and another is queued.
   virtual bool startList(I2cXfer* list, uint8_t n) = 0;
-  // True while the list runs. Never waits; a list that overruns its deadline is ended
-  // here (the transfer in flight and the rest get Timeout).
+  // True while a list runs or is queued. Never waits; a list that overruns its deadline
+  // is ended here (the transfer in flight gets Timeout, the rest and the whole queued
+  // list NotReady: the caller's bus recovery runs before the next list).
   virtual bool busy() = 0;
+  // Lists that have run since start-up (wraps), in the order they were started.
+  virtual uint8_t listsDone() = 0;
 
  protected:
   // Never deleted through the interface (no virtual destructor, see I2cBus).
@@ -51,12 +57,15 @@ class ImmediateI2cAsync : public I2cAsync {
       hung = x.status == I2cStatus::Timeout || x.status == I2cStatus::Other ||
              x.status == I2cStatus::BusStuck;
     }
+    ++done_;
     return true;
   }
   bool busy() override { return false; }
+  uint8_t listsDone() override { return done_; }
 
  private:
   I2cBus& bus_;
+  uint8_t done_ = 0;
 };
 
 }  // namespace cc

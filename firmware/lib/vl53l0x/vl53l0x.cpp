@@ -220,10 +220,10 @@ I2cStatus Vl53l0x::poll() {
   switch (state_) {
     case State::Idle: return I2cStatus::NotReady;
     case State::Init: s = runInit(); break;
-    case State::Ranging: s = stepRanging(); break;
-    case State::ReadStatus: s = stepReadStatus(); break;
-    case State::ReadRange: s = stepReadRange(); break;
-    case State::ClearInt: s = stepClearInt(); break;
+    case State::Ranging:
+    case State::ReadStatus:
+    case State::ReadRange:
+    case State::ClearInt: s = stepRanging(); break;
     case State::Backoff:
       // Still faulted: lastStatus() keeps the cause; no bus traffic until the retry.
       if (!timeReached(clock_.micros(), retryAtUs_)) return I2cStatus::NotReady;
@@ -232,6 +232,11 @@ I2cStatus Vl53l0x::poll() {
       break;
     default: s = I2cStatus::Other; break;
   }
+  return settle(s);
+}
+
+// A step's status: error counting, back-off and re-init as poll() documents.
+I2cStatus Vl53l0x::settle(I2cStatus s) {
   if (softError_) {
     softError_ = false;
     ++errors_;
@@ -377,50 +382,76 @@ I2cStatus Vl53l0x::callStep(uint8_t id) {
 
 // The result is fetched over several polls (status byte, range, interrupt clear), one
 // short transaction each, so that no single sensor cycle pays for all of it.
+// Ranging steps, each one transaction: the bytes it moves (planStep) and what its
+// result does (afterStep); poll() runs them on the bus, a transfer list via finishStep().
+bool Vl53l0x::planStep(uint8_t* w, uint8_t* wlen, uint8_t* rlen) {
+  switch (state_) {
+    case State::Ranging: w[0] = RESULT_INTERRUPT_STATUS; *wlen = 1; *rlen = 1; break;
+    case State::ReadStatus: w[0] = RESULT_RANGE_STATUS; *wlen = 1; *rlen = 1; break;
+    case State::ReadRange: w[0] = RESULT_RANGE_MM; *wlen = 1; *rlen = 2; break;
+    case State::ClearInt:
+      w[0] = SYSTEM_INTERRUPT_CLEAR;
+      w[1] = 0x01;
+      *wlen = 2;
+      *rlen = 0;
+      break;
+    default: return false;
+  }
+  planned_ = state_;
+  return true;
+}
+
 I2cStatus Vl53l0x::stepRanging() {
-  uint8_t v = 0;
-  I2cStatus s = rd(RESULT_INTERRUPT_STATUS, &v);
-  if (s != I2cStatus::Ok) return s;
-  if ((v & 0x07) == 0) {
-    if (timeReached(clock_.micros(), lastRangeUs_ + cfg_.rangeTimeoutUs)) return timedOut();
+  uint8_t w[2], wlen, rlen, r[2] = {0, 0};
+  if (!planStep(w, &wlen, &rlen)) return I2cStatus::Other;
+  planned_ = State::Idle;
+  const I2cStatus s = rlen ? bus_.writeRead(addr_, w, wlen, r, rlen) : bus_.write(addr_, w, wlen);
+  return afterStep(s, r);
+}
+
+I2cStatus Vl53l0x::finishStep(I2cStatus s, const uint8_t* r) {
+  // failed or re-initialised meanwhile, or not run (the list ended at a hung transaction)
+  if (planned_ != state_ || s == I2cStatus::NotReady) {
+    planned_ = State::Idle;
     return I2cStatus::NotReady;
   }
-  state_ = State::ReadStatus;
-  return I2cStatus::Ok;
+  planned_ = State::Idle;
+  return settle(afterStep(s, r));
 }
 
-I2cStatus Vl53l0x::stepReadStatus() {
-  uint8_t v = 0;
-  I2cStatus s = rd(RESULT_RANGE_STATUS, &v);
+I2cStatus Vl53l0x::afterStep(I2cStatus s, const uint8_t* r) {
   if (s != I2cStatus::Ok) return s;
-  rangeStatus_ = (uint8_t)((v & 0x78) >> 3);
-  state_ = State::ReadRange;
-  return I2cStatus::Ok;
-}
-
-I2cStatus Vl53l0x::stepReadRange() {
-  uint16_t mm = 0;
-  I2cStatus s = bus_.readReg16be(addr_, RESULT_RANGE_MM, &mm);
-  if (s != I2cStatus::Ok) return s;
-  pendingRange_ = mm;
-  state_ = State::ClearInt;
-  return I2cStatus::Ok;
-}
-
-I2cStatus Vl53l0x::stepClearInt() {
-  I2cStatus s = wr(SYSTEM_INTERRUPT_CLEAR, 0x01);
-  if (s != I2cStatus::Ok) return s;
-  lastRangeUs_ = clock_.micros();
-  state_ = State::Ranging;
-  // 8190/8191 is the sensor's "no target"; anything above is a corrupted read.
-  if (pendingRange_ > 8191) {
-    softError_ = true;
-    return I2cStatus::BadData;
+  switch (state_) {
+    case State::Ranging:
+      if ((r[0] & 0x07) == 0) {
+        if (timeReached(clock_.micros(), lastRangeUs_ + cfg_.rangeTimeoutUs)) return timedOut();
+        return I2cStatus::NotReady;
+      }
+      state_ = State::ReadStatus;
+      return I2cStatus::Ok;
+    case State::ReadStatus:
+      rangeStatus_ = (uint8_t)((r[0] & 0x78) >> 3);
+      state_ = State::ReadRange;
+      return I2cStatus::Ok;
+    case State::ReadRange:
+      pendingRange_ = (uint16_t)((uint16_t)r[0] << 8 | r[1]);
+      state_ = State::ClearInt;
+      return I2cStatus::Ok;
+    case State::ClearInt:
+      lastRangeUs_ = clock_.micros();
+      state_ = State::Ranging;
+      // 8190/8191 is the sensor's "no target"; anything above is a corrupted read.
+      if (pendingRange_ > 8191) {
+        softError_ = true;
+        return I2cStatus::BadData;
+      }
+      range_ = pendingRange_;
+      rangeValid_ = (rangeStatus_ == kRangeStatusValid);
+      fresh_ = true;
+      return I2cStatus::Ok;
+    default:
+      return I2cStatus::Other;
   }
-  range_ = pendingRange_;
-  rangeValid_ = (rangeStatus_ == kRangeStatusValid);
-  fresh_ = true;
-  return I2cStatus::Ok;
 }
 
 }  // namespace cc

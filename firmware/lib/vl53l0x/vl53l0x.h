@@ -64,6 +64,14 @@ class Vl53l0x {
   // re-initialises). BadData for a single corrupt range does not re-initialise.
   I2cStatus poll();
 
+  // Split phase for the ranging steps (a background transfer list moves the bytes):
+  // planStep() gives the transaction the next poll() would make while ranging (write
+  // *wlen bytes of w, a 2-byte buffer, then read *rlen bytes; false outside ranging),
+  // finishStep() is that poll() with the transaction's status and the bytes read.
+  bool planStep(uint8_t* w, uint8_t* wlen, uint8_t* rlen);
+  I2cStatus finishStep(I2cStatus s, const uint8_t* r);
+  uint8_t address() const { return addr_; }
+
   State state() const { return state_; }
   bool ranging() const { return state_ >= State::Ranging && state_ <= State::ClearInt; }
   // A new range arrived since the last takeRange(); returns it and clears the flag.
@@ -99,9 +107,8 @@ class Vl53l0x {
   I2cStatus execOp(uint8_t op, uint8_t reg, uint8_t arg);
   I2cStatus callStep(uint8_t id);
   I2cStatus stepRanging();
-  I2cStatus stepReadStatus();
-  I2cStatus stepReadRange();
-  I2cStatus stepClearInt();
+  I2cStatus afterStep(I2cStatus s, const uint8_t* r);
+  I2cStatus settle(I2cStatus s);
   I2cStatus fail(I2cStatus s);
   I2cStatus timedOut();
 
@@ -111,6 +118,7 @@ class Vl53l0x {
   Config cfg_;
 
   State state_ = State::Idle;
+  State planned_ = State::Idle;  // the state planStep() listed a transaction for
   I2cStatus last_ = I2cStatus::NotReady;
   uint32_t deadlineUs_ = 0;
   uint32_t retryAtUs_ = 0;
