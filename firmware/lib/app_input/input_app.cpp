@@ -90,6 +90,7 @@ void InputApp::reinitSensors() {
   imu_.begin();
   tilt_.reset();
   imuHaveTime_ = false;
+  accN_ = 0;
 }
 
 void InputApp::handleCommand(uint32_t now) {
@@ -151,18 +152,61 @@ void InputApp::finishSave(uint32_t now) {
     diag_->event(now / 1000u, diag::Source::Eeprom, zeroValid_ ? diag::State::Ok : diag::State::Fail);
 }
 
-// The filter for one IMU sample (every set): pitch in integer arithmetic, rate scaled by
-// a multiplication. The roll is only published, so fillValues() computes it.
+// One IMU sample into the tilt filter: the gyro rate every sample; the accelerometer
+// correction with the vector averaged over TiltFilter::kCorrectEvery samples (integer
+// sums), its pitch and roll in integer arithmetic; these are the published
+// accel_pitch_deg / accel_roll_deg.
 void InputApp::imuSample(uint32_t now) {
   const ImuSample& s = imu_.sample();
-  pitchDeg_ = (float)tilt_math::pitchDegQ10(s.ax, s.ay, s.az) * (1.0f / 1024.0f);
-  rollAy_ = s.ay;
-  rollAz_ = s.az;
   rateDps_ = (float)s.gy * dpsPerLsb_;  // rotation about y = pitch rate
   const float dt = imuHaveTime_ ? (float)(uint32_t)(now - lastImuUs_) * 1e-6f : 0.0f;
   lastImuUs_ = now;
   imuHaveTime_ = true;
-  tiltDeg_ = tilt_.update(pitchDeg_, rateDps_, dt);
+  if (tilt_.restarts(dt)) {
+    accN_ = 0;
+    accDt_ = 0.0f;
+    accelAngles(s.ax, s.ay, s.az);
+    tilt_.start(pitchDeg_);
+  } else {
+    tilt_.predict(rateDps_, dt);
+    accDt_ += dt;
+    sumAx_ += s.ax;
+    sumAy_ += s.ay;
+    sumAz_ += s.az;
+    if (++accN_ == TiltFilter::kCorrectEvery) {
+      const uint8_t sh = TiltFilter::kCorrectShift;
+      const int32_t half = (int32_t)(TiltFilter::kCorrectEvery / 2);  // round the mean
+      accelAngles((int16_t)((sumAx_ + half) >> sh), (int16_t)((sumAy_ + half) >> sh),
+                  (int16_t)((sumAz_ + half) >> sh));
+      tilt_.correct(pitchDeg_, accDt_);
+      accN_ = 0;
+      accDt_ = 0.0f;
+    }
+  }
+  if (accN_ == 0) sumAx_ = sumAy_ = sumAz_ = 0;
+  tiltDeg_ = tilt_.value();
+}
+
+// us -> ms without a 32-bit division per iteration (us never goes back; the first call
+// and a long pause take the division).
+uint32_t InputApp::msAt(uint32_t us) {
+  uint32_t d = us - msUs_;
+  if (d >= 4000u) {
+    ms_ += d / 1000u;
+    msUs_ += d / 1000u * 1000u;
+    d = us - msUs_;
+  }
+  while (d >= 1000u) {
+    d -= 1000u;
+    msUs_ += 1000u;
+    ++ms_;
+  }
+  return ms_;
+}
+
+void InputApp::accelAngles(int16_t ax, int16_t ay, int16_t az) {
+  pitchDeg_ = (float)tilt_math::pitchDegQ10(ax, ay, az) * (1.0f / 1024.0f);
+  rollDeg_ = (float)tilt_math::rollDegQ10(ay, az) * (1.0f / 1024.0f);
 }
 
 void InputApp::runStep(uint8_t step, uint32_t now) {
@@ -415,7 +459,7 @@ void InputApp::fillValues() {
   tx_.encoder3_rad = r3;
   tx_.tof_mm = tofMm_;
   tx_.tilt_deg = tiltDeg_;
-  tx_.accel_roll_deg = (float)tilt_math::rollDegQ10(rollAy_, rollAz_) * (1.0f / 1024.0f);
+  tx_.accel_roll_deg = rollDeg_;
   tx_.accel_pitch_deg = pitchDeg_;
   tx_.gyro_rate_dps = rateDps_;
   tx_.cycle_us = cycleUs_;
@@ -555,7 +599,7 @@ void InputApp::poll() {
              : (soFar < cfg_.diagStartUs || diagSkipped_ >= kMaxDiagSkips);
   if (diag_ && diagNow) {
     diagSkipped_ = 0;
-    const uint32_t ms = s1 / 1000u;
+    const uint32_t ms = msAt(s1);
     // An EVT line completes a VAL line in progress first (up to ~2 ms): events wait
     // (a few ms) until that line is queued, at most kMaxEventDefers iterations.
     if (!diag_->valuesInProgress() || ++eventDefers_ > kMaxEventDefers) {

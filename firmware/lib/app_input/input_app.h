@@ -127,6 +127,8 @@ class InputApp {
   bool planSlot(Slot& s);
   bool finishSlot(Slot& s);
   void imuSample(uint32_t now);
+  void accelAngles(int16_t ax, int16_t ay, int16_t az);
+  uint32_t msAt(uint32_t us);
   void setDone(uint32_t now);
   void fillValues();
   void fillStatus();
@@ -176,9 +178,12 @@ class InputApp {
   bool valuesDue_ = false;  // a set completed since fillValues()
   bool tofFresh_ = false;
   float tofMm_ = 0.0f;
-  float tiltDeg_ = 0.0f, pitchDeg_ = 0.0f, rateDps_ = 0.0f;
+  float tiltDeg_ = 0.0f, rollDeg_ = 0.0f, pitchDeg_ = 0.0f, rateDps_ = 0.0f;
   float dpsPerLsb_ = 0.0f;
-  int16_t rollAy_ = 0, rollAz_ = 0;  // the last sample's axes for the published roll
+  // accelerometer samples summed for the next filter correction
+  int32_t sumAx_ = 0, sumAy_ = 0, sumAz_ = 0;
+  float accDt_ = 0.0f;
+  uint8_t accN_ = 0;
   uint32_t samples_ = 0;
   uint32_t cycles_ = 0;
   uint16_t cycleUs_ = 0;
@@ -196,6 +201,7 @@ class InputApp {
   bool planStopped_ = false;  // a sensor needs a synchronous step: no new list until it ran
   uint8_t slowNext_ = 0;  // round robin over the sensors that need a synchronous step
 
+  uint32_t ms_ = 0, msUs_ = 0;  // msAt(): ms_ = msUs_ / 1000
   uint32_t lastIterUs_ = 0;
   uint32_t worstIterUs_ = 0;
   uint32_t busUsThisIter_ = 0;

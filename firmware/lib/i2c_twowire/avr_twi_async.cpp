@@ -8,19 +8,39 @@ namespace {
 
 const uint8_t kGo = _BV(TWINT) | _BV(TWEN) | _BV(TWIE);
 
-// The transaction in flight and what is left of it (the interrupt's working set).
 volatile bool g_running = false;
 cc::I2cXfer* g_x = 0;    // transaction in flight
 cc::I2cXfer* g_end = 0;  // one past the last of its list
-const uint8_t* g_wp = 0;
-uint8_t* g_rp = 0;
-uint8_t g_wleft = 0;
-uint8_t g_rleft = 0;
-uint8_t g_sla = 0;                // address byte of the next START (R/W bit set for the read)
 cc::I2cXfer* g_queued = 0;        // list waiting behind the running one
 uint8_t g_queuedN = 0;            // 0 = none
-volatile uint8_t g_events = 0;    // TWI interrupts so far (the handler does not read the time)
 volatile uint8_t g_done = 0;      // lists that have run
+
+}  // namespace
+
+// What is left of the transaction in flight: the interrupt's fast paths (assembly,
+// below) use only this, at fixed offsets.
+extern "C" {
+struct CcTwiState {
+  uint8_t* rp;        // +0 next read byte
+  const uint8_t* wp;  // +2 next write byte
+  uint8_t rleft;      // +4
+  uint8_t wleft;      // +5
+  uint8_t sla;        // +6 address byte of the next START (R/W bit set for the read)
+  uint8_t events;     // +7 TWI interrupts so far (the handler does not read the time)
+};
+CcTwiState cc_twi;
+void cc_twi_event() __attribute__((used));
+}
+
+namespace {
+
+#define g_rp cc_twi.rp
+#define g_wp cc_twi.wp
+#define g_rleft cc_twi.rleft
+#define g_wleft cc_twi.wleft
+#define g_sla cc_twi.sla
+
+uint8_t events() { return *(volatile uint8_t*)&cc_twi.events; }
 
 inline void setUp(cc::I2cXfer* x) __attribute__((always_inline));
 inline void setUp(cc::I2cXfer* x) {
@@ -56,8 +76,9 @@ inline void next(cc::I2cStatus s) {
 
 }  // namespace
 
-ISR(TWI_vect) {
-  g_events = (uint8_t)(g_events + 1u);
+// Every TWI event the fast paths below do not take: the end of a transaction (last read
+// byte, last write byte of a write), NACKs, errors, a stray interrupt.
+void cc_twi_event() {
   switch (TW_STATUS) {
     case TW_MR_DATA_ACK:
     case TW_MR_DATA_NACK: {
@@ -107,6 +128,141 @@ ISR(TWI_vect) {
   }
 }
 
+
+// TWI_vect: the common events in a few cycles (SCL is held low until TWCR is written, so
+// this latency is bus time, ~40 times per sample set): START -> address byte, write byte
+// -> next byte or repeated START, SLA+R ACK -> first read, a read byte that is not the
+// last -> store it and go on. Everything else goes to cc_twi_event() (C, with the
+// call-clobbered registers saved).
+ISR(TWI_vect, ISR_NAKED) {
+  asm volatile(
+      "push r24\n\t"
+      "in r24, __SREG__\n\t"
+      "push r24\n\t"
+      "push r25\n\t"
+      "push r30\n\t"
+      "push r31\n\t"
+      "lds r24, cc_twi+7\n\t"
+      "inc r24\n\t"
+      "sts cc_twi+7, r24\n\t"
+      "lds r24, %[twsr]\n\t"
+      "andi r24, 0xF8\n\t"
+      "cpi r24, 0x50\n\t"  // data received, ACK sent
+      "brne .+2\n\t"
+      "rjmp 1f\n\t"
+      "cpi r24, 0x08\n\t"  // START
+      "brne .+2\n\t"
+      "rjmp 2f\n\t"
+      "cpi r24, 0x10\n\t"  // repeated START
+      "brne .+2\n\t"
+      "rjmp 2f\n\t"
+      "cpi r24, 0x18\n\t"  // SLA+W ACK
+      "brne .+2\n\t"
+      "rjmp 3f\n\t"
+      "cpi r24, 0x28\n\t"  // data sent, ACK
+      "brne .+2\n\t"
+      "rjmp 3f\n\t"
+      "cpi r24, 0x40\n\t"  // SLA+R ACK
+      "brne .+2\n\t"
+      "rjmp 4f\n\t"
+      "rjmp 9f\n\t"
+      // read byte, more to come (rleft >= 2): ACK the next unless it is the last
+      "1: lds r24, cc_twi+4\n\t"
+      "cpi r24, 2\n\t"
+      "brsh 10f\n\t"
+      "rjmp 9f\n\t"
+      "10: "
+      "lds r25, %[twdr]\n\t"
+      "dec r24\n\t"
+      "sts cc_twi+4, r24\n\t"
+      "cpi r24, 2\n\t"
+      "ldi r24, %[go]\n\t"
+      "brlo 5f\n\t"
+      "ldi r24, %[goAck]\n\t"
+      "5: sts %[twcr], r24\n\t"
+      "lds r30, cc_twi+0\n\t"
+      "lds r31, cc_twi+1\n\t"
+      "st Z+, r25\n\t"
+      "sts cc_twi+0, r30\n\t"
+      "sts cc_twi+1, r31\n\t"
+      "rjmp 8f\n\t"
+      // START / repeated START: the address byte
+      "2: lds r24, cc_twi+6\n\t"
+      "sts %[twdr], r24\n\t"
+      "ldi r24, %[go]\n\t"
+      "sts %[twcr], r24\n\t"
+      "rjmp 8f\n\t"
+      // address or byte written: the next byte, or the repeated START for the read
+      "3: lds r24, cc_twi+5\n\t"
+      "tst r24\n\t"
+      "breq 6f\n\t"
+      "dec r24\n\t"
+      "sts cc_twi+5, r24\n\t"
+      "lds r30, cc_twi+2\n\t"
+      "lds r31, cc_twi+3\n\t"
+      "ld r24, Z+\n\t"
+      "sts %[twdr], r24\n\t"
+      "ldi r24, %[go]\n\t"
+      "sts %[twcr], r24\n\t"
+      "sts cc_twi+2, r30\n\t"
+      "sts cc_twi+3, r31\n\t"
+      "rjmp 8f\n\t"
+      "6: lds r24, cc_twi+4\n\t"
+      "tst r24\n\t"
+      "brne 11f\n\t"
+      "rjmp 9f\n\t"  // write-only transaction done
+      "11: "
+      "ldi r24, %[goStart]\n\t"
+      "sts %[twcr], r24\n\t"
+      "lds r24, cc_twi+6\n\t"
+      "ori r24, 1\n\t"
+      "sts cc_twi+6, r24\n\t"
+      "rjmp 8f\n\t"
+      // SLA+R ACK: receive the first byte (NACK it if it is the only one)
+      "4: lds r24, cc_twi+4\n\t"
+      "cpi r24, 2\n\t"
+      "ldi r24, %[go]\n\t"
+      "brlo 7f\n\t"
+      "ldi r24, %[goAck]\n\t"
+      "7: sts %[twcr], r24\n\t"
+      "rjmp 8f\n\t"
+      // everything else in C
+      "9: push r0\n\t"
+      "push r1\n\t"
+      "clr r1\n\t"
+      "push r18\n\t"
+      "push r19\n\t"
+      "push r20\n\t"
+      "push r21\n\t"
+      "push r22\n\t"
+      "push r23\n\t"
+      "push r26\n\t"
+      "push r27\n\t"
+      "call cc_twi_event\n\t"
+      "pop r27\n\t"
+      "pop r26\n\t"
+      "pop r23\n\t"
+      "pop r22\n\t"
+      "pop r21\n\t"
+      "pop r20\n\t"
+      "pop r19\n\t"
+      "pop r18\n\t"
+      "pop r1\n\t"
+      "pop r0\n\t"
+      "8: pop r31\n\t"
+      "pop r30\n\t"
+      "pop r25\n\t"
+      "pop r24\n\t"
+      "out __SREG__, r24\n\t"
+      "pop r24\n\t"
+      "reti\n\t"
+      :
+      : [twsr] "i"(_SFR_MEM_ADDR(TWSR)), [twdr] "i"(_SFR_MEM_ADDR(TWDR)),
+        [twcr] "i"(_SFR_MEM_ADDR(TWCR)), [go] "n"(_BV(TWINT) | _BV(TWEN) | _BV(TWIE)),
+        [goAck] "n"(_BV(TWINT) | _BV(TWEN) | _BV(TWIE) | _BV(TWEA)),
+        [goStart] "n"(_BV(TWINT) | _BV(TWEN) | _BV(TWIE) | _BV(TWSTA)));
+}
+
 namespace cc {
 
 bool AvrTwiAsync::startList(I2cXfer* list, uint8_t n) {
@@ -118,7 +274,7 @@ bool AvrTwiAsync::startList(I2cXfer* list, uint8_t n) {
     g_x = list;
     g_end = list + n;
     setUp(list);
-    seenEvents_ = g_events;
+    seenEvents_ = events();
     seenUs_ = ::micros();
     g_running = true;
     TWCR = (uint8_t)(kGo | _BV(TWSTA));
@@ -137,7 +293,7 @@ uint8_t AvrTwiAsync::listsDone() { return g_done; }
 bool AvrTwiAsync::busy() {
   if (!g_running) return false;
   const uint32_t now = ::micros();
-  const uint8_t ev = g_events;
+  const uint8_t ev = events();
   if (ev != seenEvents_) {  // progress since the last look: the wait starts again
     seenEvents_ = ev;
     seenUs_ = now;
@@ -146,7 +302,7 @@ bool AvrTwiAsync::busy() {
   bool running;
   const uint8_t sreg = SREG;
   cli();
-  if (g_running && g_events == ev && (uint32_t)(now - seenUs_) > timeoutUs_) {
+  if (g_running && events() == ev && (uint32_t)(now - seenUs_) > timeoutUs_) {
     TWCR = 0;  // reset the TWI block: the bus is left to the caller's recovery
     TWCR = _BV(TWEN);
     ++timeouts_;
