@@ -27,9 +27,10 @@ struct CcTwiState {
   uint8_t wleft;      // +5
   uint8_t sla;        // +6 address byte of the next START (R/W bit set for the read)
   uint8_t events;     // +7 TWI interrupts so far (the handler does not read the time)
+  uint8_t more;       // +8 another transaction follows this one (STOP + START at its end)
 };
 CcTwiState cc_twi;
-void cc_twi_event() __attribute__((used));
+void cc_twi_slow(uint8_t what) __attribute__((used));
 }
 
 namespace {
@@ -51,10 +52,13 @@ inline void setUp(cc::I2cXfer* x) {
   g_sla = (uint8_t)((uint8_t)(x->addr << 1) | (x->wlen ? 0u : 1u));
 }
 
+inline void noteMore() { cc_twi.more = (g_x + 1 != g_end || g_queuedN) ? 1u : 0u; }
+
 // Transaction over: the next one of the list or of the queued list (STOP + START in one
-// go), or the final STOP.
-inline void next(cc::I2cStatus s) __attribute__((always_inline));
-inline void next(cc::I2cStatus s) {
+// go), or the final STOP. written: the interrupt has already issued STOP + START (it
+// does so from cc_twi.more before anything else).
+inline void next(cc::I2cStatus s, bool written = false) __attribute__((always_inline));
+inline void next(cc::I2cStatus s, bool written) {
   cc::I2cXfer* x = g_x;
   x->status = s;
   ++x;
@@ -69,48 +73,23 @@ inline void next(cc::I2cStatus s) {
     g_end = x + g_queuedN;
     g_queuedN = 0;
   }
-  TWCR = kGo | _BV(TWSTA) | _BV(TWSTO);
+  if (!written) TWCR = kGo | _BV(TWSTA) | _BV(TWSTO);
   g_x = x;
   setUp(x);
+  noteMore();
 }
 
 }  // namespace
 
-// Every TWI event the fast paths below do not take: the end of a transaction (last read
-// byte, last write byte of a write), NACKs, errors, a stray interrupt.
-void cc_twi_event() {
+// The interrupt's C part: what = 0 / 1: a transaction ended well (its last byte read
+// and stored, or its last byte written; 1 = STOP + START already issued); what = 0xFF:
+// every other event (NACKs, errors, a stray interrupt).
+void cc_twi_slow(uint8_t what) {
+  if (what != 0xFF) {
+    next(cc::I2cStatus::Ok, what != 0);
+    return;
+  }
   switch (TW_STATUS) {
-    case TW_MR_DATA_ACK:
-    case TW_MR_DATA_NACK: {
-      const uint8_t b = TWDR;  // before TWINT is cleared: the next byte shifts in
-      const uint8_t left = (uint8_t)(g_rleft - 1u);
-      if (left) TWCR = left > 1u ? (uint8_t)(kGo | _BV(TWEA)) : kGo;  // NACK the last byte
-      *g_rp++ = b;
-      g_rleft = left;
-      if (!left) next(cc::I2cStatus::Ok);
-      return;
-    }
-    case TW_START:
-    case TW_REP_START:
-      TWDR = g_sla;
-      TWCR = kGo;
-      return;
-    case TW_MT_SLA_ACK:
-    case TW_MT_DATA_ACK:
-      if (g_wleft) {
-        TWDR = *g_wp++;
-        TWCR = kGo;
-        --g_wleft;
-      } else if (g_rleft) {
-        TWCR = (uint8_t)(kGo | _BV(TWSTA));  // repeated START for the read
-        g_sla = (uint8_t)(g_sla | 1u);
-      } else {
-        next(cc::I2cStatus::Ok);
-      }
-      return;
-    case TW_MR_SLA_ACK:
-      TWCR = g_rleft > 1u ? (uint8_t)(kGo | _BV(TWEA)) : kGo;
-      return;
     case TW_MT_SLA_NACK:
     case TW_MR_SLA_NACK:
       next(cc::I2cStatus::AddrNack);
@@ -131,9 +110,10 @@ void cc_twi_event() {
 
 // TWI_vect: the common events in a few cycles (SCL is held low until TWCR is written, so
 // this latency is bus time, ~40 times per sample set): START -> address byte, write byte
-// -> next byte or repeated START, SLA+R ACK -> first read, a read byte that is not the
-// last -> store it and go on. Everything else goes to cc_twi_event() (C, with the
-// call-clobbered registers saved).
+// -> next byte or repeated START, SLA+R ACK -> first read, a read byte -> store it and go
+// on; at the end of a transaction STOP + START for the next one (cc_twi.more) before the
+// bookkeeping in cc_twi_slow() (C, with the call-clobbered registers saved), which also
+// takes NACKs, errors and stray interrupts.
 ISR(TWI_vect, ISR_NAKED) {
   asm volatile(
       "push r24\n\t"
@@ -142,9 +122,6 @@ ISR(TWI_vect, ISR_NAKED) {
       "push r25\n\t"
       "push r30\n\t"
       "push r31\n\t"
-      "lds r24, cc_twi+7\n\t"
-      "inc r24\n\t"
-      "sts cc_twi+7, r24\n\t"
       "lds r24, %[twsr]\n\t"
       "andi r24, 0xF8\n\t"
       "cpi r24, 0x50\n\t"  // data received, ACK sent
@@ -162,6 +139,9 @@ ISR(TWI_vect, ISR_NAKED) {
       "cpi r24, 0x28\n\t"  // data sent, ACK
       "brne .+2\n\t"
       "rjmp 3f\n\t"
+      "cpi r24, 0x58\n\t"  // last byte received, NACK sent
+      "brne .+2\n\t"
+      "rjmp 12f\n\t"
       "cpi r24, 0x40\n\t"  // SLA+R ACK
       "brne .+2\n\t"
       "rjmp 4f\n\t"
@@ -210,7 +190,7 @@ ISR(TWI_vect, ISR_NAKED) {
       "6: lds r24, cc_twi+4\n\t"
       "tst r24\n\t"
       "brne 11f\n\t"
-      "rjmp 9f\n\t"  // write-only transaction done
+      "rjmp 13f\n\t"  // write-only transaction done
       "11: "
       "ldi r24, %[goStart]\n\t"
       "sts %[twcr], r24\n\t"
@@ -226,8 +206,21 @@ ISR(TWI_vect, ISR_NAKED) {
       "ldi r24, %[goAck]\n\t"
       "7: sts %[twcr], r24\n\t"
       "rjmp 8f\n\t"
+      // last byte read: store it, then the end of the transaction
+      "12: lds r25, %[twdr]\n\t"
+      "lds r30, cc_twi+0\n\t"
+      "lds r31, cc_twi+1\n\t"
+      "st Z, r25\n\t"
+      // transaction done: STOP + START at once if another follows, the rest in C
+      "13: lds r24, cc_twi+8\n\t"
+      "tst r24\n\t"
+      "breq 15f\n\t"
+      "ldi r25, %[goNext]\n\t"
+      "sts %[twcr], r25\n\t"
+      "rjmp 15f\n\t"
       // everything else in C
-      "9: push r0\n\t"
+      "9: ldi r24, 0xFF\n\t"
+      "15: push r0\n\t"
       "push r1\n\t"
       "clr r1\n\t"
       "push r18\n\t"
@@ -238,7 +231,7 @@ ISR(TWI_vect, ISR_NAKED) {
       "push r23\n\t"
       "push r26\n\t"
       "push r27\n\t"
-      "call cc_twi_event\n\t"
+      "call cc_twi_slow\n\t"
       "pop r27\n\t"
       "pop r26\n\t"
       "pop r23\n\t"
@@ -249,7 +242,10 @@ ISR(TWI_vect, ISR_NAKED) {
       "pop r18\n\t"
       "pop r1\n\t"
       "pop r0\n\t"
-      "8: pop r31\n\t"
+      "8: lds r24, cc_twi+7\n\t"
+      "inc r24\n\t"
+      "sts cc_twi+7, r24\n\t"
+      "pop r31\n\t"
       "pop r30\n\t"
       "pop r25\n\t"
       "pop r24\n\t"
@@ -260,7 +256,8 @@ ISR(TWI_vect, ISR_NAKED) {
       : [twsr] "i"(_SFR_MEM_ADDR(TWSR)), [twdr] "i"(_SFR_MEM_ADDR(TWDR)),
         [twcr] "i"(_SFR_MEM_ADDR(TWCR)), [go] "n"(_BV(TWINT) | _BV(TWEN) | _BV(TWIE)),
         [goAck] "n"(_BV(TWINT) | _BV(TWEN) | _BV(TWIE) | _BV(TWEA)),
-        [goStart] "n"(_BV(TWINT) | _BV(TWEN) | _BV(TWIE) | _BV(TWSTA)));
+        [goStart] "n"(_BV(TWINT) | _BV(TWEN) | _BV(TWIE) | _BV(TWSTA)),
+        [goNext] "n"(_BV(TWINT) | _BV(TWEN) | _BV(TWIE) | _BV(TWSTA) | _BV(TWSTO)));
 }
 
 namespace cc {
@@ -274,6 +271,7 @@ bool AvrTwiAsync::startList(I2cXfer* list, uint8_t n) {
     g_x = list;
     g_end = list + n;
     setUp(list);
+    noteMore();
     seenEvents_ = events();
     seenUs_ = ::micros();
     g_running = true;
@@ -281,6 +279,7 @@ bool AvrTwiAsync::startList(I2cXfer* list, uint8_t n) {
   } else if (!g_queuedN) {
     g_queued = list;
     g_queuedN = n;
+    noteMore();
   } else {
     ok = false;
   }
