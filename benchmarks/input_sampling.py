@@ -94,10 +94,13 @@ def simulate(env: str, elf: Path, at: tuple[str, ...], extra: tuple[str, ...]) -
 
 
 def sets_per_s(uart: bytes, from_ms: int = 600) -> float:
-    """sample_counter over the run, from the firmware's own VAL lines."""
+    """sample_counter over the run, from the firmware's own VAL lines (complete lines only:
+    the run may end in the middle of one)."""
     pts = []
-    for seg in uart.split(b"$VAL,")[1:]:
-        head = seg.split(b",", 3)
+    for line in uart.split(b"\n"):
+        if not line.startswith(b"$VAL,") or b"*" not in line:
+            continue
+        head = line[5:].split(b",", 3)
         if len(head) < 3 or not head[2].startswith(b"sample_counter="):
             continue
         ms = int(head[1])

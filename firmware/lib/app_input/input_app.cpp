@@ -389,7 +389,7 @@ void InputApp::pollSensorsAsync() {
   while (inFlight_ != 0 && async_->listsDone() != listsSeen_) {
     ++listsSeen_;
     hung = finishSlot(slot_[head_]) || hung;
-    head_ ^= 1u;
+    head_ = head_ + 1u == kSlots ? 0 : (uint8_t)(head_ + 1u);
     --inFlight_;
     setDone(clock_.micros());
   }
@@ -413,8 +413,8 @@ void InputApp::pollSensorsAsync() {
     if (!listed && slow) setDone(clock_.micros());
     return;
   }
-  while (inFlight_ < 2 && !bus_.stuck()) {
-    Slot& s = slot_[(uint8_t)((head_ + inFlight_) & 1u)];
+  while (inFlight_ < kSlots && !bus_.stuck()) {
+    Slot& s = slot_[(uint8_t)((head_ + inFlight_) % kSlots)];
     if (!planSlot(s) || !async_->startList(s.x, s.n)) break;
     ++inFlight_;
   }

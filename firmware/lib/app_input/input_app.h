@@ -191,9 +191,10 @@ class InputApp {
   // background sample sets: two lists, one running and one queued behind it, so the bus
   // runs back to back; each = [select, angle] x listed encoders + IMU burst
   I2cAsync* async_ = 0;
-  Slot slot_[2];
+  static const uint8_t kSlots = 1 + I2cAsync::kMaxQueued;
+  Slot slot_[kSlots];
   uint8_t head_ = 0;      // oldest slot in flight
-  uint8_t inFlight_ = 0;  // lists started and not yet finished (0..2)
+  uint8_t inFlight_ = 0;  // lists started and not yet finished (0..kSlots)
   uint8_t listsSeen_ = 0; // async_->listsDone() at the last look
   uint8_t muxMask_[kEncoders];
   bool encSkipped_[kEncoders];  // planRead() gave nothing in the last plan

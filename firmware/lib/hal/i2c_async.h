@@ -1,6 +1,6 @@
 // Background I2C transfer lists: the bus moves the bytes of several transactions while
-// the CPU does other work. A second list may be queued while one runs: it starts the
-// moment the first ends, so the bus never waits for the CPU between two lists.
+// the CPU does other work. Up to kMaxQueued more lists may be queued while one runs:
+// each starts the moment the one before ends, so the bus does not wait for the CPU.
 // AVR: AvrTwiAsync runs the lists from the TWI interrupt; host:
 // ImmediateI2cAsync runs it on any I2cBus inside startList() (the emulated bus advances
 // the virtual clock by its bus time, so nothing overlaps there; results are the same).
@@ -26,13 +26,14 @@ struct I2cXfer {
 
 class I2cAsync {
  public:
+  static const uint8_t kMaxQueued = 2;
   // Starts the list, or queues it behind the one running; the list and its buffers stay
   // untouched until listsDone() has counted it. False (nothing started) while one list
-  // runs and another is queued.
+  // runs and kMaxQueued are queued.
   virtual bool startList(I2cXfer* list, uint8_t n) = 0;
   // True while a list runs or is queued. Never waits; a list that overruns its deadline
-  // is ended here (the transfer in flight gets Timeout, the rest and the whole queued
-  // list NotReady: the caller's bus recovery runs before the next list).
+  // is ended here (the transfer in flight gets Timeout, the rest and every queued list
+  // NotReady: the caller's bus recovery runs before the next list).
   virtual bool busy() = 0;
   // Lists that have run since start-up (wraps), in the order they were started.
   virtual uint8_t listsDone() = 0;

@@ -9,10 +9,11 @@ namespace {
 const uint8_t kGo = _BV(TWINT) | _BV(TWEN) | _BV(TWIE);
 
 volatile bool g_running = false;
-cc::I2cXfer* g_x = 0;    // transaction in flight
-cc::I2cXfer* g_end = 0;  // one past the last of its list
-cc::I2cXfer* g_queued = 0;        // list waiting behind the running one
-uint8_t g_queuedN = 0;            // 0 = none
+cc::I2cXfer* g_end = 0;  // one past the last of the running list
+// Lists waiting behind the running one, oldest first: g_queued[0] with cc_twi.queuedN
+// transactions (0 = none), g_queued[1] with g_queuedN2.
+cc::I2cXfer* g_queued[2] = {0, 0};
+uint8_t g_queuedN2 = 0;
 volatile uint8_t g_done = 0;      // lists that have run
 
 }  // namespace
@@ -28,7 +29,11 @@ struct CcTwiState {
   uint8_t sla;        // +6 address byte of the next START (R/W bit set for the read)
   uint8_t events;     // +7 TWI interrupts so far (the handler does not read the time)
   uint8_t more;       // +8 another transaction follows this one (STOP + START at its end)
+  cc::I2cXfer* x;     // +9 transaction in flight
+  cc::I2cXfer* last;  // +11 the last one of its list
+  uint8_t queuedN;    // +13 transactions of the next queued list, 0 = none
 };
+static_assert(sizeof(cc::I2cXfer) == 8, "the interrupt's assembly steps over 8-byte I2cXfers");
 CcTwiState cc_twi;
 void cc_twi_slow(uint8_t what) __attribute__((used));
 }
@@ -40,6 +45,8 @@ namespace {
 #define g_rleft cc_twi.rleft
 #define g_wleft cc_twi.wleft
 #define g_sla cc_twi.sla
+#define g_x cc_twi.x
+#define g_queuedN cc_twi.queuedN
 
 uint8_t events() { return *(volatile uint8_t*)&cc_twi.events; }
 
@@ -69,9 +76,12 @@ inline void next(cc::I2cStatus s, bool written) {
       g_running = false;
       return;
     }
-    x = g_queued;
+    x = g_queued[0];
     g_end = x + g_queuedN;
-    g_queuedN = 0;
+    cc_twi.last = g_end - 1;
+    g_queued[0] = g_queued[1];
+    g_queuedN = g_queuedN2;
+    g_queuedN2 = 0;
   }
   if (!written) TWCR = kGo | _BV(TWSTA) | _BV(TWSTO);
   g_x = x;
@@ -211,13 +221,55 @@ ISR(TWI_vect, ISR_NAKED) {
       "lds r30, cc_twi+0\n\t"
       "lds r31, cc_twi+1\n\t"
       "st Z, r25\n\t"
-      // transaction done: STOP + START at once if another follows, the rest in C
+      // transaction done (status Ok): STOP + START at once if another follows and the
+      // next transaction of the same list set up here; the end of a list in C
       "13: lds r24, cc_twi+8\n\t"
       "tst r24\n\t"
-      "breq 15f\n\t"
-      "ldi r25, %[goNext]\n\t"
+      "brne 16f\n\t"
+      "rjmp 15f\n\t"  // nothing follows: C, r24 = 0
+      "16: ldi r25, %[goNext]\n\t"
       "sts %[twcr], r25\n\t"
+      "lds r30, cc_twi+9\n\t"
+      "lds r31, cc_twi+10\n\t"
+      "clr r24\n\t"
+      "std Z+7, r24\n\t"  // status = Ok
+      "lds r24, cc_twi+11\n\t"
+      "lds r25, cc_twi+12\n\t"
+      "cp r30, r24\n\t"
+      "cpc r31, r25\n\t"
+      "brne 17f\n\t"
+      "ldi r24, 1\n\t"  // the list's last: the queued list in C, STOP + START issued
       "rjmp 15f\n\t"
+      "17: adiw r30, 8\n\t"
+      "sts cc_twi+9, r30\n\t"
+      "sts cc_twi+10, r31\n\t"
+      "ldd r24, Z+1\n\t"  // w
+      "sts cc_twi+2, r24\n\t"
+      "ldd r24, Z+2\n\t"
+      "sts cc_twi+3, r24\n\t"
+      "ldd r24, Z+4\n\t"  // r
+      "sts cc_twi+0, r24\n\t"
+      "ldd r24, Z+5\n\t"
+      "sts cc_twi+1, r24\n\t"
+      "ldd r24, Z+6\n\t"  // rlen
+      "sts cc_twi+4, r24\n\t"
+      "ld r25, Z\n\t"  // addr
+      "lsl r25\n\t"
+      "ldd r24, Z+3\n\t"  // wlen
+      "sts cc_twi+5, r24\n\t"
+      "tst r24\n\t"
+      "brne 18f\n\t"
+      "ori r25, 1\n\t"  // read only: SLA+R first
+      "18: sts cc_twi+6, r25\n\t"
+      "lds r24, cc_twi+13\n\t"  // more = not the last, or a list is queued
+      "lds r25, cc_twi+11\n\t"
+      "cp r30, r25\n\t"
+      "lds r25, cc_twi+12\n\t"
+      "cpc r31, r25\n\t"
+      "breq 19f\n\t"
+      "ldi r24, 1\n\t"
+      "19: sts cc_twi+8, r24\n\t"
+      "rjmp 8f\n\t"
       // everything else in C
       "9: ldi r24, 0xFF\n\t"
       "15: push r0\n\t"
@@ -270,6 +322,7 @@ bool AvrTwiAsync::startList(I2cXfer* list, uint8_t n) {
   if (!g_running) {
     g_x = list;
     g_end = list + n;
+    cc_twi.last = g_end - 1;
     setUp(list);
     noteMore();
     seenEvents_ = events();
@@ -277,9 +330,12 @@ bool AvrTwiAsync::startList(I2cXfer* list, uint8_t n) {
     g_running = true;
     TWCR = (uint8_t)(kGo | _BV(TWSTA));
   } else if (!g_queuedN) {
-    g_queued = list;
+    g_queued[0] = list;
     g_queuedN = n;
     noteMore();
+  } else if (!g_queuedN2) {
+    g_queued[1] = list;
+    g_queuedN2 = n;
   } else {
     ok = false;
   }
@@ -309,8 +365,13 @@ bool AvrTwiAsync::busy() {
     for (I2cXfer* x = g_x + 1; x < g_end; ++x) x->status = I2cStatus::NotReady;
     uint8_t done = 1;
     if (g_queuedN) {
-      for (uint8_t k = 0; k < g_queuedN; ++k) g_queued[k].status = I2cStatus::NotReady;
+      for (uint8_t k = 0; k < g_queuedN; ++k) g_queued[0][k].status = I2cStatus::NotReady;
       g_queuedN = 0;
+      ++done;
+    }
+    if (g_queuedN2) {
+      for (uint8_t k = 0; k < g_queuedN2; ++k) g_queued[1][k].status = I2cStatus::NotReady;
+      g_queuedN2 = 0;
       ++done;
     }
     g_done = (uint8_t)(g_done + done);
