@@ -60,11 +60,6 @@ void setup() {
   // a whole line would cost one iteration ~2 ms on the Mega, ~0.75 ms on the Uno).
   g_diag->setValFieldsPerCall(4);
   cc::InputApp::Config cfg = cc::InputApp::defaultConfig();
-#if defined(CC_INPUT_BACKGROUND_I2C)
-  // Diag work (VAL chunk, STA, ESC, EVT lines) only in an iteration under 1 ms so far:
-  // with the sample set moving in the background most iterations are ~1 ms.
-  cfg.diagStartUs = 1000;
-#endif
   static cc::InputApp app(g_wire, g_esc, g_eeprom, g_clock, g_diag, cfg);
 #if defined(CC_INPUT_BACKGROUND_I2C)
   app.setAsync(&g_twiList);

@@ -290,7 +290,7 @@ bool InputApp::slowStep(uint32_t now) {
 }
 
 // One sample set as a transfer list into slot s; false if there is nothing to list.
-bool InputApp::planSlot(Slot& s) {
+bool InputApp::planSlot(Slot& s, uint32_t now) {
   s.n = 0;
   for (uint8_t i = 0; i < kEncoders; ++i) {
     s.enc[i] = 0xFF;
@@ -326,7 +326,6 @@ bool InputApp::planSlot(Slot& s) {
   // The ToF while ranging: its status poll when due, the steps after a range is ready at
   // once; one at a time (the next one depends on this one's result).
   s.tof = 0xFF;
-  const uint32_t now = clock_.micros();
   if (!tofListed_ && tof_.ranging() &&
       (tof_.state() != Vl53l0x::State::Ranging || (uint32_t)(now - lastTofPollUs_) >= cfg_.tofPollUs)) {
     uint8_t wlen = 0, rlen = 0;
@@ -348,7 +347,7 @@ bool InputApp::planSlot(Slot& s) {
 
 // A list has run: every result to its driver as the synchronous steps would, the IMU
 // sample through the filter. True if a transaction left the bus hung.
-bool InputApp::finishSlot(Slot& s) {
+bool InputApp::finishSlot(Slot& s, uint32_t now) {
   bool hung = false;
   for (uint8_t i = 0; i < s.n; ++i) hung = hung || hangs(s.x[i].status);
   for (uint8_t i = 0; i < kEncoders; ++i) {
@@ -365,7 +364,7 @@ bool InputApp::finishSlot(Slot& s) {
   }
   if (s.imu != 0xFF && ok(imu_.finishBurst(s.x[s.imu].status, s.imuBuf)) && imu_.fresh()) {
     freshThisSet_ = true;
-    imuSample(clock_.micros());
+    imuSample(now);
   }
   if (s.tof != 0xFF) {
     tofListed_ = false;
@@ -383,39 +382,49 @@ bool InputApp::finishSlot(Slot& s) {
 // two lists in flight (the bus starts the queued one the moment the running one ends).
 // When a sensor needs a synchronous step, no new list is planned; once the bus is idle
 // the step runs and listing resumes.
-void InputApp::pollSensorsAsync() {
+void InputApp::pollSensorsAsync(uint32_t t0) {
   async_->busy();  // ends a hung list (its deadline)
-  bool hung = false;
-  while (inFlight_ != 0 && async_->listsDone() != listsSeen_) {
+  // One list per call, a second only in a short iteration: a caller that is behind
+  // catches up over the next iterations while the queued lists keep the bus busy.
+  uint32_t now = t0;
+  for (uint8_t k = 0; k < 2 && inFlight_ != 0 && async_->listsDone() != listsSeen_; ++k) {
+    now = clock_.micros();
+    if (k == 1 && (uint32_t)(now - t0) >= cfg_.diagStartUs) break;
     ++listsSeen_;
-    hung = finishSlot(slot_[head_]) || hung;
+    if (finishSlot(slot_[head_], now)) hungPending_ = true;
     head_ = head_ + 1u == kSlots ? 0 : (uint8_t)(head_ + 1u);
     --inFlight_;
-    setDone(clock_.micros());
+    setDone(now);
   }
-  if (hung && inFlight_ == 0) bus_.clearBus();  // as RecoveringI2cBus does after a hang
-  const uint32_t now = clock_.micros();
+  if (hungPending_) {  // no new list until the bus clear, as RecoveringI2cBus does
+    if (inFlight_ != 0) return;
+    hungPending_ = false;
+    bus_.clearBus();
+  }
   if (!planStopped_ && needsSlowStep(now)) planStopped_ = true;
   if (planStopped_) {
     if (inFlight_ != 0) return;
     planStopped_ = false;
     const uint32_t s0 = clock_.micros();
     const bool slow = slowStep(s0);
-    busUsThisIter_ = clock_.micros() - s0;
+    now = clock_.micros();
+    busUsThisIter_ = now - s0;
     bool listed = false;
     if (!bus_.stuck()) {  // a stuck bus: the synchronous steps retry the clear
       Slot& s = slot_[head_];
-      listed = planSlot(s) && async_->startList(s.x, s.n);
+      listed = planSlot(s, now) && async_->startList(s.x, s.n);
       if (listed) ++inFlight_;
     }
     // With nothing to list (every sensor down or coming up), a set is complete after each
     // synchronous step, so the PDO still moves.
-    if (!listed && slow) setDone(clock_.micros());
+    if (!listed && slow) setDone(now);
     return;
   }
   while (inFlight_ < kSlots && !bus_.stuck()) {
-    Slot& s = slot_[(uint8_t)((head_ + inFlight_) % kSlots)];
-    if (!planSlot(s) || !async_->startList(s.x, s.n)) break;
+    uint8_t i = (uint8_t)(head_ + inFlight_);
+    if (i >= kSlots) i = (uint8_t)(i - kSlots);
+    Slot& s = slot_[i];
+    if (!planSlot(s, now) || !async_->startList(s.x, s.n)) break;
     ++inFlight_;
   }
 }
@@ -558,7 +567,7 @@ void InputApp::poll() {
   uint32_t s1;
   if (async_) {
     const uint32_t before = cycles_;
-    pollSensorsAsync();
+    pollSensorsAsync(t0);
     setFilled = cycles_ != before;
     s1 = clock_.micros();
   } else {
@@ -593,9 +602,9 @@ void InputApp::poll() {
   // (the TWI interrupt takes its share of every iteration while a list runs).
   const uint32_t soFar = clock_.micros() - t0;
   const bool diagNow =
-      async_ ? !setFilled && (soFar < cfg_.diagStartUs ||
-                              (diagSkipped_ >= kMaxDiagSkipsAsync &&
-                               soFar < cfg_.diagStartUs + cfg_.diagStartUs / 4u))
+      async_ ? (soFar < cfg_.diagStartUs ||
+                (diagSkipped_ >= kMaxDiagSkipsAsync &&
+                 soFar < cfg_.diagStartUs + cfg_.diagStartUs / 2u))
              : (soFar < cfg_.diagStartUs || diagSkipped_ >= kMaxDiagSkips);
   if (diag_ && diagNow) {
     diagSkipped_ = 0;

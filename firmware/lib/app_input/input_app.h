@@ -121,11 +121,11 @@ class InputApp {
   void finishSave(uint32_t now);
   void reinitSensors();
   void runStep(uint8_t step, uint32_t now);
-  void pollSensorsAsync();
+  void pollSensorsAsync(uint32_t t0);
   bool needsSlowStep(uint32_t now) const;
   bool slowStep(uint32_t now);
-  bool planSlot(Slot& s);
-  bool finishSlot(Slot& s);
+  bool planSlot(Slot& s, uint32_t now);
+  bool finishSlot(Slot& s, uint32_t now);
   void imuSample(uint32_t now);
   void accelAngles(int16_t ax, int16_t ay, int16_t az);
   uint32_t msAt(uint32_t us);
@@ -199,7 +199,8 @@ class InputApp {
   uint8_t muxMask_[kEncoders];
   bool encSkipped_[kEncoders];  // planRead() gave nothing in the last plan
   bool tofListed_ = false;     // a ToF step is in a list in flight
-  bool planStopped_ = false;  // a sensor needs a synchronous step: no new list until it ran
+  bool planStopped_ = false;
+  bool hungPending_ = false;  // a list left the bus hung: clear it once none is in flight  // a sensor needs a synchronous step: no new list until it ran
   uint8_t slowNext_ = 0;  // round robin over the sensors that need a synchronous step
 
   uint32_t ms_ = 0, msUs_ = 0;  // msAt(): ms_ = msUs_ / 1000

@@ -24,6 +24,18 @@ void As5600::reset() {
   last_ = I2cStatus::NotReady;
 }
 
+// Counts one update: true every statusInterval-th, the first at statusPhase (a
+// countdown: no division per read).
+bool As5600::statusDue() {
+  if (cfg_.statusInterval == 0) return false;
+  if (statusIn_ != 0) {
+    --statusIn_;
+    return false;
+  }
+  statusIn_ = (uint8_t)(cfg_.statusInterval - 1u);
+  return true;
+}
+
 int16_t As5600::wrapStep(uint16_t from, uint16_t to) {
   // Shortest way round a 4096-count circle: result in [-2048, 2047].
   int16_t d = (int16_t)((to - from) & 0x0FFF);
@@ -84,11 +96,7 @@ I2cStatus As5600::update() {
     I2cStatus s = mux_->select(channel_);
     if (s != I2cStatus::Ok) return fail(s);
   }
-  bool withStatus =
-      cfg_.statusInterval != 0 &&
-      (uint8_t)(updates_ + cfg_.statusPhase) % cfg_.statusInterval == 0;
-  ++updates_;
-  if (cfg_.statusInterval != 0 && updates_ >= cfg_.statusInterval) updates_ = 0;
+  const bool withStatus = statusDue();
 
   uint8_t b[3];
   I2cStatus s;
@@ -117,10 +125,7 @@ bool As5600::planRead(uint8_t* reg, uint8_t* len, uint8_t* kind) {
     backingOff_ = false;
   }
   if (mux_ && !mux_->canSelect()) return false;
-  const bool withStatus = cfg_.statusInterval != 0 &&
-                          (uint8_t)(updates_ + cfg_.statusPhase) % cfg_.statusInterval == 0;
-  ++updates_;
-  if (cfg_.statusInterval != 0 && updates_ >= cfg_.statusInterval) updates_ = 0;
+  const bool withStatus = statusDue();
   uint8_t k;
   if (withStatus || !haveStatus_) {
     k = kReadStatus;

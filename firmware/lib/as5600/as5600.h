@@ -50,7 +50,15 @@ class As5600 {
   // mux may be null (sensor on the upstream bus).
   As5600(I2cBus& bus, const Clock& clock, Tca9548a* mux = 0, uint8_t channel = 0,
          const Config& config = defaultConfig())
-      : bus_(bus), clock_(clock), mux_(mux), channel_(channel), cfg_(config) {}
+      : bus_(bus),
+        clock_(clock),
+        mux_(mux),
+        channel_(channel),
+        cfg_(config),
+        statusIn_(config.statusInterval
+                      ? (uint8_t)((config.statusInterval - config.statusPhase % config.statusInterval) %
+                                  config.statusInterval)
+                      : 0) {}
 
   // One bounded read cycle: [mux select] + angle (+ status every statusInterval).
   // Returns Ok on a good read, NotReady while backing off after a failure (value held),
@@ -97,6 +105,7 @@ class As5600 {
   I2cStatus afterRead(uint8_t kind, const uint8_t* b);
   enum : uint8_t { kReadStatus, kReadPlain, kReadAnchor, kReadNone };
   static int16_t wrapStep(uint16_t from, uint16_t to);
+  bool statusDue();
 
   I2cBus& bus_;
   const Clock& clock_;
@@ -111,7 +120,7 @@ class As5600 {
   uint16_t errors_ = 0;
   uint8_t status_ = 0;
   uint8_t agc_ = 0;
-  uint8_t updates_ = 0;
+  uint8_t statusIn_;  // updates until the next STATUS read
   uint32_t retryAtUs_ = 0;
   uint8_t gen_ = 0;  // counts fail()s; a planned read carries it, one from before is dropped
   Magnet magnet_ = Magnet::NotDetected;
