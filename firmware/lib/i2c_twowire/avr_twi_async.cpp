@@ -2,6 +2,7 @@
 #include "avr_twi_async.h"
 
 #include <avr/interrupt.h>
+#include <string.h>
 #include <util/twi.h>
 
 namespace {
@@ -27,11 +28,12 @@ struct CcTwiState {
   uint8_t rleft;      // +4
   uint8_t wleft;      // +5
   uint8_t sla;        // +6 address byte of the next START (R/W bit set for the read)
-  uint8_t events;     // +7 TWI interrupts so far (the handler does not read the time)
+  uint8_t rcr;        // +7 TWCR that requests the next read byte (ACK unless the last)
   uint8_t more;       // +8 another transaction follows this one (STOP + START at its end)
   cc::I2cXfer* x;     // +9 transaction in flight
   cc::I2cXfer* last;  // +11 the last one of its list
   uint8_t queuedN;    // +13 transactions of the next queued list, 0 = none
+  uint8_t wnext;      // +14 *wp, loaded ahead so a written byte is answered at once
 };
 static_assert(sizeof(cc::I2cXfer) == 8, "the interrupt's assembly steps over 8-byte I2cXfers");
 CcTwiState cc_twi;
@@ -48,7 +50,6 @@ namespace {
 #define g_x cc_twi.x
 #define g_queuedN cc_twi.queuedN
 
-uint8_t events() { return *(volatile uint8_t*)&cc_twi.events; }
 
 inline void setUp(cc::I2cXfer* x) __attribute__((always_inline));
 inline void setUp(cc::I2cXfer* x) {
@@ -118,116 +119,142 @@ void cc_twi_slow(uint8_t what) {
 }
 
 
-// TWI_vect: the common events in a few cycles (SCL is held low until TWCR is written, so
-// this latency is bus time, ~40 times per sample set): START -> address byte, write byte
-// -> next byte or repeated START, SLA+R ACK -> first read, a read byte -> store it and go
-// on; at the end of a transaction STOP + START for the next one (cc_twi.more) before the
-// bookkeeping in cc_twi_slow() (C, with the call-clobbered registers saved), which also
-// takes NACKs, errors and stray interrupts.
+// TWI_vect. SCL is held low until TWCR is written, so the cycles up to that write are
+// bus time (~40 times per sample set): every common event is answered from values
+// prepared earlier (the next write byte, the TWCR for the next read byte, the address
+// byte), with 2-4 registers saved, and the bookkeeping follows the TWCR write:
+//   START / repeated START -> address byte;  address or byte written -> next byte,
+//   repeated START for the read, or the end;  SLA+R ACK -> first read;  byte read ->
+//   store it, request the next;  end of a transaction -> STOP + START for the next one
+//   of the list (set up here) when cc_twi.more says one follows.
+// cc_twi_slow() (C, call-clobbered registers saved) takes the end of a list (the queued
+// one, or the final STOP), NACKs, errors and stray interrupts.
 ISR(TWI_vect, ISR_NAKED) {
   asm volatile(
       "push r24\n\t"
       "in r24, __SREG__\n\t"
       "push r24\n\t"
-      "push r25\n\t"
-      "push r30\n\t"
-      "push r31\n\t"
       "lds r24, %[twsr]\n\t"
       "andi r24, 0xF8\n\t"
-      "cpi r24, 0x50\n\t"  // data received, ACK sent
-      "brne .+2\n\t"
-      "rjmp 1f\n\t"
-      "cpi r24, 0x08\n\t"  // START
-      "brne .+2\n\t"
-      "rjmp 2f\n\t"
-      "cpi r24, 0x10\n\t"  // repeated START
-      "brne .+2\n\t"
-      "rjmp 2f\n\t"
-      "cpi r24, 0x18\n\t"  // SLA+W ACK
-      "brne .+2\n\t"
-      "rjmp 3f\n\t"
-      "cpi r24, 0x28\n\t"  // data sent, ACK
-      "brne .+2\n\t"
-      "rjmp 3f\n\t"
-      "cpi r24, 0x58\n\t"  // last byte received, NACK sent
-      "brne .+2\n\t"
-      "rjmp 12f\n\t"
-      "cpi r24, 0x40\n\t"  // SLA+R ACK
-      "brne .+2\n\t"
-      "rjmp 4f\n\t"
-      "rjmp 9f\n\t"
-      // read byte, more to come (rleft >= 2): ACK the next unless it is the last
-      "1: lds r24, cc_twi+4\n\t"
-      "cpi r24, 2\n\t"
-      "brsh 10f\n\t"
-      "rjmp 9f\n\t"
-      "10: "
+      // --- 0x50 byte read, ACK sent: more follow
+      "cpi r24, 0x50\n\t"
+      "brne 20f\n\t"
+      "push r25\n\t"
       "lds r25, %[twdr]\n\t"
-      "dec r24\n\t"
-      "sts cc_twi+4, r24\n\t"
-      "cpi r24, 2\n\t"
-      "ldi r24, %[go]\n\t"
-      "brlo 5f\n\t"
-      "ldi r24, %[goAck]\n\t"
-      "5: sts %[twcr], r24\n\t"
+      "lds r24, cc_twi+7\n\t"
+      "sts %[twcr], r24\n\t"
+      "push r30\n\t"
+      "push r31\n\t"
       "lds r30, cc_twi+0\n\t"
       "lds r31, cc_twi+1\n\t"
       "st Z+, r25\n\t"
       "sts cc_twi+0, r30\n\t"
       "sts cc_twi+1, r31\n\t"
+      "lds r24, cc_twi+4\n\t"
+      "dec r24\n\t"
+      "sts cc_twi+4, r24\n\t"
+      "cpi r24, 3\n\t"  // the byte after the one now requested is not the last: ACK it
+      "ldi r24, %[go]\n\t"
+      "brlo 1f\n\t"
+      "ldi r24, %[goAck]\n\t"
+      "1: sts cc_twi+7, r24\n\t"
       "rjmp 8f\n\t"
-      // START / repeated START: the address byte
-      "2: lds r24, cc_twi+6\n\t"
+      // --- 0x28 / 0x18 byte or SLA+W written, ACK received
+      "20: cpi r24, 0x28\n\t"
+      "breq 21f\n\t"
+      "cpi r24, 0x18\n\t"
+      "brne 30f\n\t"
+      "21: lds r24, cc_twi+5\n\t"
+      "tst r24\n\t"
+      "breq 22f\n\t"
+      "lds r24, cc_twi+14\n\t"  // next write byte
       "sts %[twdr], r24\n\t"
       "ldi r24, %[go]\n\t"
       "sts %[twcr], r24\n\t"
-      "rjmp 8f\n\t"
-      // address or byte written: the next byte, or the repeated START for the read
-      "3: lds r24, cc_twi+5\n\t"
-      "tst r24\n\t"
-      "breq 6f\n\t"
+      "push r25\n\t"
+      "push r30\n\t"
+      "push r31\n\t"
+      "lds r24, cc_twi+5\n\t"
       "dec r24\n\t"
       "sts cc_twi+5, r24\n\t"
       "lds r30, cc_twi+2\n\t"
       "lds r31, cc_twi+3\n\t"
-      "ld r24, Z+\n\t"
-      "sts %[twdr], r24\n\t"
-      "ldi r24, %[go]\n\t"
-      "sts %[twcr], r24\n\t"
+      "adiw r30, 1\n\t"
       "sts cc_twi+2, r30\n\t"
       "sts cc_twi+3, r31\n\t"
+      "ld r24, Z\n\t"  // the one after (past the end when none is left: not used)
+      "sts cc_twi+14, r24\n\t"
       "rjmp 8f\n\t"
-      "6: lds r24, cc_twi+4\n\t"
+      "22: lds r24, cc_twi+4\n\t"
       "tst r24\n\t"
-      "brne 11f\n\t"
-      "rjmp 13f\n\t"  // write-only transaction done
-      "11: "
-      "ldi r24, %[goStart]\n\t"
+      "breq 23f\n\t"
+      "ldi r24, %[goStart]\n\t"  // repeated START for the read
       "sts %[twcr], r24\n\t"
       "lds r24, cc_twi+6\n\t"
       "ori r24, 1\n\t"
       "sts cc_twi+6, r24\n\t"
-      "rjmp 8f\n\t"
-      // SLA+R ACK: receive the first byte (NACK it if it is the only one)
-      "4: lds r24, cc_twi+4\n\t"
+      "rjmp 7f\n\t"
+      "23: push r25\n\t"  // write-only transaction done
+      "push r30\n\t"
+      "push r31\n\t"
+      "rjmp 50f\n\t"
+      // --- 0x08 / 0x10 START, repeated START: the address byte
+      "30: cpi r24, 0x08\n\t"
+      "breq 31f\n\t"
+      "cpi r24, 0x10\n\t"
+      "brne 40f\n\t"
+      "31: lds r24, cc_twi+6\n\t"
+      "sts %[twdr], r24\n\t"
+      "ldi r24, %[go]\n\t"
+      "sts %[twcr], r24\n\t"
+      "push r30\n\t"  // the first write byte, for the SLA+W ACK
+      "push r31\n\t"
+      "lds r30, cc_twi+2\n\t"
+      "lds r31, cc_twi+3\n\t"
+      "ld r24, Z\n\t"
+      "sts cc_twi+14, r24\n\t"
+      "pop r31\n\t"
+      "pop r30\n\t"
+      "rjmp 7f\n\t"
+      // --- 0x40 SLA+R ACK: request the first byte (NACK it if it is the only one)
+      "40: cpi r24, 0x40\n\t"
+      "brne 45f\n\t"
+      "lds r24, cc_twi+4\n\t"
       "cpi r24, 2\n\t"
       "ldi r24, %[go]\n\t"
-      "brlo 7f\n\t"
+      "brlo 41f\n\t"
       "ldi r24, %[goAck]\n\t"
-      "7: sts %[twcr], r24\n\t"
-      "rjmp 8f\n\t"
-      // last byte read: store it, then the end of the transaction
-      "12: lds r25, %[twdr]\n\t"
+      "41: sts %[twcr], r24\n\t"
+      "lds r24, cc_twi+4\n\t"
+      "cpi r24, 3\n\t"
+      "ldi r24, %[go]\n\t"
+      "brlo 42f\n\t"
+      "ldi r24, %[goAck]\n\t"
+      "42: sts cc_twi+7, r24\n\t"
+      "rjmp 7f\n\t"
+      // --- 0x58 last byte read, NACK sent: store it, the end of the transaction
+      "45: cpi r24, 0x58\n\t"
+      "brne 49f\n\t"
+      "push r25\n\t"
+      "push r30\n\t"
+      "push r31\n\t"
+      "lds r25, %[twdr]\n\t"
       "lds r30, cc_twi+0\n\t"
       "lds r31, cc_twi+1\n\t"
       "st Z, r25\n\t"
-      // transaction done (status Ok): STOP + START at once if another follows and the
-      // next transaction of the same list set up here; the end of a list in C
-      "13: lds r24, cc_twi+8\n\t"
+      "rjmp 50f\n\t"
+      // --- anything else: C
+      "49: push r25\n\t"
+      "push r30\n\t"
+      "push r31\n\t"
+      "ldi r24, 0xFF\n\t"
+      "rjmp 9f\n\t"
+      // --- transaction done (status Ok); r25, r30, r31 saved
+      "50: lds r24, cc_twi+8\n\t"
       "tst r24\n\t"
-      "brne 16f\n\t"
-      "rjmp 15f\n\t"  // nothing follows: C, r24 = 0
-      "16: ldi r25, %[goNext]\n\t"
+      "brne 51f\n\t"
+      "rjmp 9f\n\t"  // nothing follows: C (final STOP), r24 = 0
+      "51: ldi r25, %[goNext]\n\t"
       "sts %[twcr], r25\n\t"
       "lds r30, cc_twi+9\n\t"
       "lds r31, cc_twi+10\n\t"
@@ -237,10 +264,10 @@ ISR(TWI_vect, ISR_NAKED) {
       "lds r25, cc_twi+12\n\t"
       "cp r30, r24\n\t"
       "cpc r31, r25\n\t"
-      "brne 17f\n\t"
+      "brne 52f\n\t"
       "ldi r24, 1\n\t"  // the list's last: the queued list in C, STOP + START issued
-      "rjmp 15f\n\t"
-      "17: adiw r30, 8\n\t"
+      "rjmp 9f\n\t"
+      "52: adiw r30, 8\n\t"
       "sts cc_twi+9, r30\n\t"
       "sts cc_twi+10, r31\n\t"
       "ldd r24, Z+1\n\t"  // w
@@ -258,21 +285,20 @@ ISR(TWI_vect, ISR_NAKED) {
       "ldd r24, Z+3\n\t"  // wlen
       "sts cc_twi+5, r24\n\t"
       "tst r24\n\t"
-      "brne 18f\n\t"
+      "brne 53f\n\t"
       "ori r25, 1\n\t"  // read only: SLA+R first
-      "18: sts cc_twi+6, r25\n\t"
+      "53: sts cc_twi+6, r25\n\t"
       "lds r24, cc_twi+13\n\t"  // more = not the last, or a list is queued
       "lds r25, cc_twi+11\n\t"
       "cp r30, r25\n\t"
       "lds r25, cc_twi+12\n\t"
       "cpc r31, r25\n\t"
-      "breq 19f\n\t"
+      "breq 54f\n\t"
       "ldi r24, 1\n\t"
-      "19: sts cc_twi+8, r24\n\t"
+      "54: sts cc_twi+8, r24\n\t"
       "rjmp 8f\n\t"
-      // everything else in C
-      "9: ldi r24, 0xFF\n\t"
-      "15: push r0\n\t"
+      // --- C, with r24 = what; r24, r25, r30, r31, SREG saved
+      "9: push r0\n\t"
       "push r1\n\t"
       "clr r1\n\t"
       "push r18\n\t"
@@ -294,13 +320,10 @@ ISR(TWI_vect, ISR_NAKED) {
       "pop r18\n\t"
       "pop r1\n\t"
       "pop r0\n\t"
-      "8: lds r24, cc_twi+7\n\t"
-      "inc r24\n\t"
-      "sts cc_twi+7, r24\n\t"
-      "pop r31\n\t"
+      "8: pop r31\n\t"
       "pop r30\n\t"
       "pop r25\n\t"
-      "pop r24\n\t"
+      "7: pop r24\n\t"
       "out __SREG__, r24\n\t"
       "pop r24\n\t"
       "reti\n\t"
@@ -325,7 +348,7 @@ bool AvrTwiAsync::startList(I2cXfer* list, uint8_t n) {
     cc_twi.last = g_end - 1;
     setUp(list);
     noteMore();
-    seenEvents_ = events();
+    seen_.x = 0;  // busy() takes its first look as progress
     seenUs_ = ::micros();
     g_running = true;
     TWCR = (uint8_t)(kGo | _BV(TWSTA));
@@ -348,16 +371,16 @@ uint8_t AvrTwiAsync::listsDone() { return g_done; }
 bool AvrTwiAsync::busy() {
   if (!g_running) return false;
   const uint32_t now = ::micros();
-  const uint8_t ev = events();
-  if (ev != seenEvents_) {  // progress since the last look: the wait starts again
-    seenEvents_ = ev;
-    seenUs_ = now;
-    return true;
-  }
   bool running;
   const uint8_t sreg = SREG;
   cli();
-  if (g_running && events() == ev && (uint32_t)(now - seenUs_) > timeoutUs_) {
+  // Progress: every step of a transaction moves one of these (bytes left, the read's
+  // address bit, the transaction), at most ~3 bus events apart.
+  const Progress p = {g_x, g_rleft, g_wleft, g_sla};
+  if (memcmp(&p, &seen_, sizeof p) != 0) {  // the wait starts again
+    seen_ = p;
+    seenUs_ = now;
+  } else if (g_running && (uint32_t)(now - seenUs_) > timeoutUs_) {
     TWCR = 0;  // reset the TWI block: the bus is left to the caller's recovery
     TWCR = _BV(TWEN);
     ++timeouts_;

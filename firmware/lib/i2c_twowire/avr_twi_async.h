@@ -37,9 +37,13 @@ class AvrTwiAsync : public I2cAsync {
   uint16_t timeouts() const { return timeouts_; }
 
  private:
+  struct Progress {
+    I2cXfer* x;
+    uint8_t rleft, wleft, sla;
+  };
   uint32_t timeoutUs_;
-  uint8_t seenEvents_ = 0;
-  uint32_t seenUs_ = 0;  // when busy() last saw the interrupt count move
+  Progress seen_ = {0, 0, 0, 0};
+  uint32_t seenUs_ = 0;  // when busy() last saw the transfer move
   uint16_t timeouts_ = 0;
 };
 
