@@ -2,10 +2,10 @@
 harness clocking every TWI byte at the rate TWBR sets (400 kHz: 9 SCL periods of 2.5 us
 per byte incl. ACK, START / STOP one period each):
 
-* input slave (Mega), the default image (synchronous transactions, one sensor step per
-  iteration) and input_slave_bg (the sample set as a background TWI transfer list):
-  full encoder+IMU sets per second (sample_counter over the run), iteration p50 / p99 /
-  max, iterations > 2 ms, ToF ranges per second, and the ratio to the bus limit;
+* input slave (Mega), the image `pio run -e input_slave` builds (the sample sets as
+  background TWI transfer lists, up to three in flight): full encoder+IMU sets per second
+  (sample_counter over the run), iteration p50 / p99 / max, iterations > 2 ms, ToF ranges
+  per second, and the ratio to the bus limit;
 * output slave (Uno): iteration p50 / p99 / max across OP entry, heartbeat loss and
   return, SM watchdog expiry, OP -> SAFEOP -> OP and a PCA9685 reset.
 
@@ -32,9 +32,8 @@ BUILD = REPO / "build" / "bench-sampling"
 SIM_MS = 4000
 SCL_US = 2.5                     # one SCL period at 400 kHz
 OUT_ADDR = 0x1000
-BOARDS = {"output_slave": (32256, 2048, 0.50, 0.60), "input_slave": (253952, 8192, 0.25, 0.40),
-          "input_slave_bg": (253952, 8192, 0.25, 0.40)}
-MCU = {"input_slave": "atmega2560", "input_slave_bg": "atmega2560", "output_slave": "atmega328p"}
+BOARDS = {"output_slave": (32256, 2048, 0.50, 0.60), "input_slave": (253952, 8192, 0.25, 0.40)}
+MCU = {"input_slave": "atmega2560", "output_slave": "atmega328p"}
 
 INPUT_AT = ("0:enc1=100", "0:enc2=2000", "0:enc3=4000", "0:imu=0,2845,16135,0,655,0",
             "0:tof=500", "500:wd=1", "500:al=0x08")
@@ -116,7 +115,7 @@ def main() -> int:
     print(f"bus limit (computed from the transfer list, 400 kHz): {set_us:.0f} us per set "
           f"-> {limit:.0f} sets/s\n")
     print("image           sets/s  of limit  iteration p50 / p99 / max us  > 2 ms  ToF ranges/s")
-    for env in ("input_slave", "input_slave_bg"):
+    for env in ("input_slave",):
         rep, uart = simulate(env, elves[env], INPUT_AT, INPUT_I2C)
         loop, iv = rep["loop"], rep["loop"]["interval_us"]
         rate = sets_per_s(uart)

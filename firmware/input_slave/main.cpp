@@ -5,9 +5,7 @@
 #include <avr/wdt.h>
 
 #include "arduino_glue.h"
-#if defined(CC_INPUT_BACKGROUND_I2C)
 #include "avr_twi_async.h"
-#endif
 #include "avr_twi_bus.h"
 #include "cranecat_pdo.h"
 #include "diag_channel.h"
@@ -25,12 +23,8 @@ cc::UartSerialPort g_port;  // USART0 = USB serial (diag)
 // byte and more than the whole 390 us IMU burst, so a slave may stretch each byte by up
 // to ~400 us; a hung bus costs one 450 us wait plus the bus clear, inside the 2 ms loop.
 cc::AvrTwiBus g_wire(SDA, SCL, 400000UL, 450UL);
-#if defined(CC_INPUT_BACKGROUND_I2C)
-// The sample set as one transfer list from the TWI interrupt (same bus, same bound).
-// Build env input_slave_bg: ~1.8x the sets/s, but some iterations exceed the 2 ms budget
-// (docs/firmware-apps.md, "Figures"), so the default image stays synchronous.
+// The sample sets as transfer lists from the TWI interrupt (same bus, same bound).
 cc::AvrTwiAsync g_twiList(450UL);
-#endif
 cc::Lan9252 g_esc(g_spi, g_clock);
 cc::EepromStore g_eeprom;
 
@@ -60,10 +54,7 @@ void setup() {
   // a whole line would cost one iteration ~2 ms on the Mega, ~0.75 ms on the Uno).
   g_diag->setValFieldsPerCall(4);
   cc::InputApp::Config cfg = cc::InputApp::defaultConfig();
-  static cc::InputApp app(g_wire, g_esc, g_eeprom, g_clock, g_diag, cfg);
-#if defined(CC_INPUT_BACKGROUND_I2C)
-  app.setAsync(&g_twiList);
-#endif
+  static cc::InputApp app(g_wire, g_twiList, g_esc, g_eeprom, g_clock, g_diag, cfg);
   g_app = &app;
 
   g_diag->begin(millis());

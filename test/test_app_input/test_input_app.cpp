@@ -62,10 +62,6 @@ uint16_t errorsOf(const cc_input_slave_tx_t& t, int s) {
   }
 }
 
-// The whole suite runs twice (main()): synchronous transactions, then with the sample set
-// as background transfer lists (cc::ImmediateI2cAsync on the same emulated bus).
-bool g_async = false;
-
 struct Rig {
   emu::VirtualClock clock{1000};
   emu::EmuBus bus{clock, 400000u, 450u};  // the input slave's AvrTwiBus timeout
@@ -103,8 +99,7 @@ struct Rig {
   }
   void boot() {
     if (app) app->~InputApp();
-    app = new (appStore) InputApp(bus, esc, nv, clock, diag);
-    if (g_async) app->setAsync(&async);
+    app = new (appStore) InputApp(bus, async, esc, nv, clock, diag);
     app->begin();
   }
 
@@ -211,8 +206,8 @@ TEST(InputApp, EncodersAndImuEveryCycleAtAbout1kHz) {
   EXPECT_NEAR((double)cycles, (double)samples, 2.0);
 }
 
-// Synchronous: one sensor transaction group per loop iteration: enc1, enc2, enc3, IMU,
-// (ToF when due). Background lists: the whole set in one iteration.
+// The sample set is one list (cc::ImmediateI2cAsync runs it at once on the emulated
+// bus): every encoder and the IMU in the same iteration, the ToF every few sets.
 TEST(InputApp, OneSensorPerIteration) {
   Rig r;
   r.settle();
@@ -223,25 +218,19 @@ TEST(InputApp, OneSensorPerIteration) {
   for (int i = 0; i < 2000; ++i) {
     for (int s = 0; s < kSensors; ++s) before[s] = devs[s]->transactions();
     r.iterate();
-    int touched = 0;
     for (int s = 0; s < kSensors; ++s)
-      if (devs[s]->transactions() != before[s]) {
-        ++touched;
-        ++sensorIterations[s];
-      }
-    if (!g_async) {
-      ASSERT_LE(touched, 1) << "iteration " << i;
-    }
+      if (devs[s]->transactions() != before[s]) ++sensorIterations[s];
   }
   // every encoder and the IMU once per set, the ToF polled every few sets
-  const double tol = g_async ? 0.05 * sensorIterations[kImu] : 1.0;
+  const double tol = 0.05 * sensorIterations[kImu];
   EXPECT_NEAR(sensorIterations[kEnc1], sensorIterations[kImu], tol);
   EXPECT_NEAR(sensorIterations[kEnc3], sensorIterations[kImu], tol);
   EXPECT_GT(sensorIterations[kTof], 50u);
   EXPECT_LT(sensorIterations[kTof], sensorIterations[kImu]);
 }
 
-// The measured values change in the PDO only together with sample_counter (one set).
+// The measured values change in the PDO only together with sample_counter (one coherent
+// set; a PDO is published at most every 1 ms, so it may skip a set).
 TEST(InputApp, PdoValuesChangeOnlyWithTheSampleCounter) {
   Rig r;
   r.settle();
@@ -261,7 +250,8 @@ TEST(InputApp, PdoValuesChangeOnlyWithTheSampleCounter) {
       ASSERT_EQ(prev.encoder3_rad, t.encoder3_rad) << "iteration " << i;
       ASSERT_EQ(prev.tilt_deg, t.tilt_deg) << "iteration " << i;
     } else {
-      ASSERT_EQ(prev.sample_counter + 1, t.sample_counter) << "one set per PDO at most";
+      ASSERT_LT(prev.sample_counter, t.sample_counter) << "iteration " << i;
+      ASSERT_LE(t.sample_counter, prev.sample_counter + 3u) << "a PDO at least every few sets";
       ++sets;
     }
     prev = t;
@@ -666,9 +656,5 @@ TEST(InputApp, EverySensorMissingFromBootReportsEachOnce) {
 // offline stand-in and CMake, gtest_main's is then simply not linked.
 int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);
-  const int sync = RUN_ALL_TESTS();
-  std::printf("[figure] --- the same suite with the sample set as background lists ---\n");
-  g_async = true;
-  const int async = RUN_ALL_TESTS();
-  return sync != 0 ? sync : async;
+  return RUN_ALL_TESTS();
 }

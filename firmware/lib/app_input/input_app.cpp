@@ -11,12 +11,24 @@ namespace cc {
 namespace {
 
 const float kRadPerCount = 6.28318530718f / 4096.0f;
-const uint8_t kMaxDiagSkips = 3;       // synchronous steps
-const uint8_t kMaxDiagSkipsAsync = 8;  // background lists (every iteration is ~1 ms)
+const uint8_t kMaxDiagSkips = 8;
 const uint8_t kMaxEventDefers = 32;
 // health .. command_result: what changes between sets (faults, command acks)
 const uint8_t kStatusOffset = CC_INPUT_SLAVE_TX_OFFSET_HEALTH;
 const uint8_t kStatusLen = (uint8_t)(sizeof(cc_input_slave_tx_t) - kStatusOffset);
+// cycle_us sits in that range but belongs to the set's values (filled with them)
+const uint8_t kCycleUsAt = CC_INPUT_SLAVE_TX_OFFSET_CYCLE_US - kStatusOffset;
+
+// health .. command_result of tx against what was sent, without what belongs to the
+// set's values (cycle_us, the tof_fresh bit): true = a fault, recovery or command ack.
+bool statusDiffers(const uint8_t* sent, const cc_input_slave_tx_t& tx) {
+  const uint8_t* now = reinterpret_cast<const uint8_t*>(&tx) + kStatusOffset;
+  uint16_t h;
+  memcpy(&h, sent, 2);
+  if ((uint16_t)((h ^ tx.health) & ~CC_INPUT_SLAVE_TX_HEALTH_TOF_FRESH_MASK) != 0) return true;
+  return memcmp(sent + 2, now + 2, kCycleUsAt - 2) != 0 ||
+         memcmp(sent + kCycleUsAt + 2, now + kCycleUsAt + 2, kStatusLen - kCycleUsAt - 2) != 0;
+}
 
 As5600::Config encoderConfig(uint8_t index) {
   As5600::Config c = As5600::defaultConfig();
@@ -33,7 +45,7 @@ const uint8_t kMagnetShift[InputApp::kEncoders] = {CC_INPUT_SLAVE_TX_HEALTH_ENC1
 
 }  // namespace
 
-InputApp::InputApp(I2cBus& bus, Esc& esc, NvStore& nv, const Clock& clock,
+InputApp::InputApp(I2cBus& bus, I2cAsync& async, Esc& esc, NvStore& nv, const Clock& clock,
                    diag::Channel* diag, const Config& config)
     : bus_(bus, clock),
       esc_(esc),
@@ -51,7 +63,8 @@ InputApp::InputApp(I2cBus& bus, Esc& esc, NvStore& nv, const Clock& clock,
 #else
       tilt_(config.tiltTauS),
 #endif
-      zeros_(nv) {
+      zeros_(nv),
+      async_(&async) {
   enc_[0] = &enc1_;
   enc_[1] = &enc2_;
   enc_[2] = &enc3_;
@@ -81,7 +94,7 @@ void InputApp::begin() {
   lastPublishUs_ = cycleStartUs_;
   fillValues();
   fillStatus();
-  publishPending_ = true;
+  statusPending_ = true;
 }
 
 void InputApp::reinitSensors() {
@@ -258,6 +271,7 @@ bool hangs(I2cStatus s) {
 // reason than its back-off wait (the mux backs off: update() retries the select), the
 // IMU when its next update is not the plain burst (init, health check, back-off).
 bool InputApp::needsSlowStep(uint32_t now) const {
+  if (bus_.stuck()) return true;  // the synchronous steps retry the bus clear
   if (tof_.state() == Vl53l0x::State::Init ||
       (!tof_.ranging() && (uint32_t)(now - lastTofPollUs_) >= cfg_.tofPollUs))
     return true;
@@ -277,9 +291,11 @@ bool InputApp::slowStep(uint32_t now) {
     runStep(kStepTof, now);
     ran = true;
   }
+  const bool stuck = bus_.stuck();
   for (uint8_t k = 0; k < kEncoders + 1; ++k) {
     const uint8_t c = (uint8_t)((slowNext_ + k) % (kEncoders + 1));
-    const bool need = c < kEncoders ? encSkipped_[c] && !enc_[c]->backingOff() : !imu_.burstDue();
+    const bool need = stuck || (c < kEncoders ? encSkipped_[c] && !enc_[c]->backingOff()
+                                              : !imu_.burstDue());
     if (!need) continue;
     slowNext_ = (uint8_t)((c + 1) % (kEncoders + 1));
     runStep(c < kEncoders ? c : (uint8_t)kStepImu, clock_.micros());
@@ -386,10 +402,9 @@ void InputApp::pollSensorsAsync(uint32_t t0) {
   async_->busy();  // ends a hung list (its deadline)
   // One list per call, a second only in a short iteration: a caller that is behind
   // catches up over the next iterations while the queued lists keep the bus busy.
-  uint32_t now = t0;
+  uint32_t now = t0;  // the sets' time: when this iteration found them done
   for (uint8_t k = 0; k < 2 && inFlight_ != 0 && async_->listsDone() != listsSeen_; ++k) {
-    now = clock_.micros();
-    if (k == 1 && (uint32_t)(now - t0) >= cfg_.diagStartUs) break;
+    if (k == 1 && (uint32_t)(clock_.micros() - t0) >= cfg_.diagStartUs) break;
     ++listsSeen_;
     if (finishSlot(slot_[head_], now)) hungPending_ = true;
     head_ = head_ + 1u == kSlots ? 0 : (uint8_t)(head_ + 1u);
@@ -412,7 +427,7 @@ void InputApp::pollSensorsAsync(uint32_t t0) {
     bool listed = false;
     if (!bus_.stuck()) {  // a stuck bus: the synchronous steps retry the clear
       Slot& s = slot_[head_];
-      listed = planSlot(s, now) && async_->startList(s.x, s.n);
+      listed = planSlot(s, now) && startList(s);
       if (listed) ++inFlight_;
     }
     // With nothing to list (every sensor down or coming up), a set is complete after each
@@ -420,13 +435,25 @@ void InputApp::pollSensorsAsync(uint32_t t0) {
     if (!listed && slow) setDone(now);
     return;
   }
-  while (inFlight_ < kSlots && !bus_.stuck()) {
+  const uint8_t cap = async_->capacity() < kSlots ? async_->capacity() : kSlots;
+  while (inFlight_ < cap && !bus_.stuck()) {
     uint8_t i = (uint8_t)(head_ + inFlight_);
     if (i >= kSlots) i = (uint8_t)(i - kSlots);
     Slot& s = slot_[i];
-    if (!planSlot(s, now) || !async_->startList(s.x, s.n)) break;
+    if (!planSlot(s, now) || !startList(s)) break;
     ++inFlight_;
   }
+}
+
+// Hands a list to the bus. Where lists do not overlap (capacity 1: the host's
+// ImmediateI2cAsync runs them at once) the time in here is bus time; it is not counted
+// against the diag budget, as on the board the bus moves those bytes in the background.
+bool InputApp::startList(Slot& s) {
+  if (async_->capacity() > 1) return async_->startList(s.x, s.n);
+  const uint32_t t = clock_.micros();
+  const bool ok = async_->startList(s.x, s.n);
+  listUsThisIter_ += clock_.micros() - t;
+  return ok;
 }
 
 // Encoders 1..3 and the IMU have each had their step: publish the set.
@@ -547,65 +574,42 @@ void InputApp::reportChanges(uint32_t ms, uint16_t h) {
 
 void InputApp::poll() {
   const uint32_t t0 = clock_.micros();
-  // Publish what the previous iteration produced, only when there is something new (or
-  // the gap is getting long: commands, ESC status, PDI bring-up).
+  // Publish: at once when health / counters / command ack changed (a fault shows in the
+  // next PDO), a new set at most every minPublishGapUs, and at least every
+  // maxPublishGapUs (commands, ESC status, PDI bring-up).
   const uint32_t gap = t0 - lastPublishUs_;
-  if ((publishPending_ && gap >= cfg_.minPublishGapUs) || gap >= cfg_.maxPublishGapUs) {
+  if (statusPending_ || (setPending_ && gap >= cfg_.minPublishGapUs) ||
+      gap >= cfg_.maxPublishGapUs) {
     if (valuesDue_) fillValues();
     uint8_t rxBuf[sizeof(cc_input_slave_rx_t)];
     esc_.exchange(reinterpret_cast<const uint8_t*>(&tx_), (uint8_t)sizeof tx_, rxBuf,
                   (uint8_t)sizeof rxBuf);
     if (esc_.snapshot().outputsValid) memcpy(&rx_, rxBuf, sizeof rx_);
     memcpy(sentStatus_, reinterpret_cast<const uint8_t*>(&tx_) + kStatusOffset, kStatusLen);
-    publishPending_ = false;
+    statusPending_ = setPending_ = false;
+    tofFresh_ = false;  // tof_fresh = a new range since the last published PDO
     lastPublishUs_ = t0;
   }
 
-  handleCommand(clock_.micros());
+  handleCommand(t0);
 
-  bool setFilled = false;
-  uint32_t s1;
-  if (async_) {
-    const uint32_t before = cycles_;
-    pollSensorsAsync(t0);
-    setFilled = cycles_ != before;
-    s1 = clock_.micros();
-  } else {
-    // One sensor step.
-    const uint32_t s0 = clock_.micros();
-    const uint8_t step = nextStep_;
-    runStep(step, s0);
-    s1 = clock_.micros();
-    busUsThisIter_ = s1 - s0;
-    setFilled = step == kStepImu;
-    if (step == kStepImu) {
-      setDone(s1);
-      nextStep_ = (tof_.state() == Vl53l0x::State::Init ||
-                   (uint32_t)(s1 - lastTofPollUs_) >= cfg_.tofPollUs)
-                      ? (uint8_t)kStepTof
-                      : (uint8_t)kStepEnc1;
-    } else {
-      nextStep_ = step == kStepTof ? (uint8_t)kStepEnc1 : (uint8_t)(step + 1u);
-    }
-  }
+  const uint32_t before = cycles_;
+  listUsThisIter_ = 0;
+  pollSensorsAsync(t0);
+  const bool setFilled = cycles_ != before;
+  const uint32_t s1 = clock_.micros();
   fillStatus();
-  if (setFilled) tofFresh_ = false;  // tof_fresh = a new range in the set just filled
-  publishPending_ =
-      setFilled ||
-      memcmp(sentStatus_, reinterpret_cast<const uint8_t*>(&tx_) + kStatusOffset, kStatusLen) != 0;
+  if (setFilled) setPending_ = true;
+  statusPending_ = statusDiffers(sentStatus_, tx_);
 
   // Diagnostics (a VAL chunk or an STA line costs ~0.65 / ~0.83 ms of AVR CPU) only in
-  // an iteration that has been short so far; a set has at most two long iterations (IMU
-  // burst + filter, ESC exchange), so diag is never skipped more than kMaxDiagSkips times.
-  // With background lists, never in an iteration that completed a set (the filter), and
-  // even after kMaxDiagSkipsAsync skips only while the iteration is under 1.25 x diagStartUs
-  // (the TWI interrupt takes its share of every iteration while a list runs).
-  const uint32_t soFar = clock_.micros() - t0;
-  const bool diagNow =
-      async_ ? (soFar < cfg_.diagStartUs ||
-                (diagSkipped_ >= kMaxDiagSkipsAsync &&
-                 soFar < cfg_.diagStartUs + cfg_.diagStartUs / 2u))
-             : (soFar < cfg_.diagStartUs || diagSkipped_ >= kMaxDiagSkips);
+  // an iteration that has been short so far, or after kMaxDiagSkips skips while it is
+  // under 1.5 x diagStartUs; the lists queued in the TWI driver keep the bus busy
+  // meanwhile.
+  const uint32_t soFar = s1 - t0 - listUsThisIter_;
+  const bool diagNow = soFar < cfg_.diagStartUs ||
+                       (diagSkipped_ >= kMaxDiagSkips &&
+                        soFar < cfg_.diagStartUs + cfg_.diagStartUs / 2u);
   if (diag_ && diagNow) {
     diagSkipped_ = 0;
     const uint32_t ms = msAt(s1);
@@ -622,7 +626,7 @@ void InputApp::poll() {
     diag_->publish(ms, tx_);
     // A VAL line that just completed had its last chunk here: the STA / ESC lines it held
     // back (diag poll) go in the next diag iteration, not on top of it.
-    if (!(async_ && valBefore && !diag_->valuesInProgress())) diag_->poll(ms);
+    if (!(valBefore && !diag_->valuesInProgress())) diag_->poll(ms);
   } else if (diag_) {
     ++diagSkipped_;
   }

@@ -2,35 +2,28 @@
 // TCA9548A (channels 1..3), a VL53L0X time-of-flight sensor and an MPU9250 IMU on the
 // upstream I2C bus.
 //
-// Plain C++ on interfaces (I2cBus, Esc, NvStore, Clock, optional diag channel and
-// I2cAsync), so the same code runs on the Mega and in the native tests.
+// Plain C++ on interfaces (I2cBus, I2cAsync, Esc, NvStore, Clock, optional diag
+// channel), so the same code runs on the Mega and in the native tests.
 //
-// With an I2cAsync (env input_slave_bg on the Mega): the sample set is one background list
-// (3 x [mux select + the AS5600's planned read: plain angle, STATUS + angle, or pointer
-// anchoring], 14-byte IMU burst). When it has run, poll() hands the results to the
-// drivers, does the synchronous steps a sensor needs beyond the list (ToF poll when due,
-// an AS5600 backing off, IMU init / health check / back-off), starts the next list at
-// once, and does the CPU work while the bus moves its bytes: the set's filter and PDO
-// values in one iteration, the ESC exchange in another, diag only in an iteration that
-// did not complete a set.
-//
-// Without one, poll() is one cooperative, never-blocking loop iteration that does at
-// most ONE sensor transaction group:
-//   step 0..2  encoder 1..3 (mux select + angle, STATUS every few reads),
-//   step 3     IMU 14-byte burst + complementary filter (dt = time between IMU samples);
-//              this completes a sample set,
-//   step 4     ToF status poll / result read, only when due (every kTofPollUs while
-//              ranging, every pass while it initialises or backs off), else skipped.
-// Around the step:
-//   - process-data exchange with the ESC, only in an iteration that has something new
-//     to publish (a completed set, or changed health / error counters: a fault shows in
-//     the next PDO) or when kMaxPublishGapUs has passed (commands, ESC bring-up/status),
-//   - master command handling (command/command_seq -> command_ack/command_result),
+// The sample set (3 x [mux select + the AS5600's planned read: plain angle, STATUS +
+// angle, or pointer anchoring], the 14-byte IMU burst, and the VL53L0X's ranging step
+// when due) is a background transfer list. Up to three lists are in flight: one runs, two
+// wait in the TWI driver and start the moment the one before ends, so the bus runs back
+// to back while the CPU catches up. poll() is one cooperative, never-blocking iteration:
+//   - process-data exchange with the ESC: at once when health, error counters or the
+//     command ack changed (a fault shows in the next PDO), a new set at most every
+//     minPublishGapUs (1 ms: the master's fastest cycle), at least every maxPublishGapUs;
+//   - master command handling (command/command_seq -> command_ack/command_result);
+//   - the sensors: every list that has run (one, a second in a short iteration) goes to
+//     the drivers and is a completed set (IMU sample through the tilt filter), then the
+//     queue is refilled. A sensor that needs a synchronous step (ToF init, IMU init /
+//     health check, a mux backing off) stops the listing; once the bus is idle the step
+//     runs and listing resumes;
 //   - health bits and error counters every iteration; the measured values (angles,
-//     tilt, ToF range), sample_counter and cycle_us only when a set completes, so the
-//     TxPDO always carries one coherent set,
+//     tilt, ToF range), sample_counter and cycle_us are the last completed set's, filled
+//     into the TxPDO when it is published, so it always carries one coherent set;
 //   - diagnostics (VAL chunk, STA, ESC line, at most one EVT) only in an iteration that
-//     is still shorter than diagStartUs (never skipped more than 3 times in a row);
+//     is still shorter than diagStartUs (after kMaxDiagSkips skips: 1.5 x diagStartUs);
 //     events wait while a VAL line is in progress (an EVT would complete it at once).
 // The bus is wrapped in a RecoveringI2cBus: a hung transaction triggers one bus clear.
 #pragma once
@@ -78,17 +71,13 @@ class InputApp {
     return c;
   }
 
-  InputApp(I2cBus& bus, Esc& esc, NvStore& nv, const Clock& clock, diag::Channel* diag = 0,
-           const Config& config = defaultConfig());
+  // async moves the sample sets' bytes on the same bus as `bus` (which the synchronous
+  // steps use while no list is in flight).
+  InputApp(I2cBus& bus, I2cAsync& async, Esc& esc, NvStore& nv, const Clock& clock,
+           diag::Channel* diag = 0, const Config& config = defaultConfig());
 
   void begin();
   void poll();
-  // Background transfer lists (optional; async must drive the same bus as `bus`). With
-  // one, poll() keeps the bus busy with the whole sample set (3 x [mux select + angle],
-  // IMU burst) as one list and does the CPU work while the bus moves the bytes; without
-  // one every transaction runs synchronously, one sensor step per iteration.
-  void setAsync(I2cAsync* async) { async_ = async; }
-
   const cc_input_slave_tx_t& tx() const { return tx_; }
   const As5600& encoder(uint8_t i) const { return *enc_[i]; }
   const Vl53l0x& tof() const { return tof_; }
@@ -126,6 +115,7 @@ class InputApp {
   bool slowStep(uint32_t now);
   bool planSlot(Slot& s, uint32_t now);
   bool finishSlot(Slot& s, uint32_t now);
+  bool startList(Slot& s);
   void imuSample(uint32_t now);
   void accelAngles(int16_t ax, int16_t ay, int16_t az);
   uint32_t msAt(uint32_t us);
@@ -165,11 +155,11 @@ class InputApp {
   bool saving_ = false;
 
   // sample set
-  uint8_t nextStep_ = kStepEnc1;
   uint32_t cycleStartUs_ = 0;
   uint32_t lastTofPollUs_ = 0;
   uint32_t lastPublishUs_ = 0;
-  bool publishPending_ = true;
+  bool statusPending_ = true;  // health .. command_result differ from the last PDO
+  bool setPending_ = false;    // a set completed since the last PDO
   uint8_t diagSkipped_ = 0;  // consecutive iterations without diag work
   uint8_t eventDefers_ = 0;  // consecutive diag calls with events held back
   uint32_t lastImuUs_ = 0;
@@ -188,9 +178,8 @@ class InputApp {
   uint32_t cycles_ = 0;
   uint16_t cycleUs_ = 0;
 
-  // background sample sets: two lists, one running and one queued behind it, so the bus
-  // runs back to back; each = [select, angle] x listed encoders + IMU burst
-  I2cAsync* async_ = 0;
+  // background sample sets, one running and up to two queued behind it
+  I2cAsync* async_;
   static const uint8_t kSlots = 1 + I2cAsync::kMaxQueued;
   Slot slot_[kSlots];
   uint8_t head_ = 0;      // oldest slot in flight
@@ -207,6 +196,7 @@ class InputApp {
   uint32_t lastIterUs_ = 0;
   uint32_t worstIterUs_ = 0;
   uint32_t busUsThisIter_ = 0;
+  uint32_t listUsThisIter_ = 0;  // time inside async_->startList() this iteration
   uint16_t lastHealth_ = 0;
   // *_ok bits whose state the host knows: set by the sensor's first success (silent) or
   // its first failure (a Fail event); until then a sensor is still coming up.

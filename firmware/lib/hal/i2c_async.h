@@ -37,6 +37,8 @@ class I2cAsync {
   virtual bool busy() = 0;
   // Lists that have run since start-up (wraps), in the order they were started.
   virtual uint8_t listsDone() = 0;
+  // Lists worth keeping in flight at once (running + queued): 1 where nothing overlaps.
+  virtual uint8_t capacity() const = 0;
 
  protected:
   // Never deleted through the interface (no virtual destructor, see I2cBus).
@@ -63,6 +65,7 @@ class ImmediateI2cAsync : public I2cAsync {
   }
   bool busy() override { return false; }
   uint8_t listsDone() override { return done_; }
+  uint8_t capacity() const override { return 1; }
 
  private:
   I2cBus& bus_;

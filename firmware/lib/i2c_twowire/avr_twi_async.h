@@ -33,6 +33,7 @@ class AvrTwiAsync : public I2cAsync {
   bool startList(I2cXfer* list, uint8_t n) override;
   bool busy() override;
   uint8_t listsDone() override;
+  uint8_t capacity() const override { return 1 + kMaxQueued; }
 
   uint16_t timeouts() const { return timeouts_; }
 

@@ -196,9 +196,9 @@ bool Lan9252::readStatus() {
   return true;
 }
 
-void Lan9252::running(const uint8_t* tx, uint8_t txLen, uint8_t* rx, uint8_t rxLen) {
+void Lan9252::running(const uint8_t* tx, uint8_t txLen, uint8_t* rx, uint8_t rxLen,
+                      uint32_t now) {
   snap_.outputsValid = false;
-  const uint32_t now = clock_.micros();
   if (statusDue_ || timeReached(now, nextStatusUs_)) {
     statusDue_ = true;  // stays due until a read succeeds
     if (!readStatus()) {
@@ -248,7 +248,7 @@ void Lan9252::exchange(const uint8_t* tx, uint8_t txLen, uint8_t* rx, uint8_t rx
       }
       return;
     case State::Running:
-      running(tx, txLen, rx, rxLen);
+      running(tx, txLen, rx, rxLen, now);
       return;
     case State::Backoff:
       if (timeReached(now, deadlineUs_)) state_ = State::Reset;

@@ -108,7 +108,7 @@ class Lan9252 : public Esc {
   void startReset();
   void lost();
   void noteError();
-  void running(const uint8_t* tx, uint8_t txLen, uint8_t* rx, uint8_t rxLen);
+  void running(const uint8_t* tx, uint8_t txLen, uint8_t* rx, uint8_t rxLen, uint32_t now);
 
   SpiBus& spi_;
   const Clock& clock_;
