@@ -72,6 +72,7 @@ InputApp::InputApp(I2cBus& bus, I2cAsync& async, Esc& esc, NvStore& nv, const Cl
     encSkipped_[i] = false;
     muxMask_[i] = (uint8_t)(1u << enc_[i]->channel());
   }
+  for (uint8_t k = 0; k < kSlots; ++k) slot_[k].full = false;
   memset(&tx_, 0, sizeof tx_);
   memset(&rx_, 0, sizeof rx_);
   memset(sentStatus_, 0, sizeof sentStatus_);
@@ -306,38 +307,56 @@ bool InputApp::slowStep(uint32_t now) {
 }
 
 // One sample set as a transfer list into slot s; false if there is nothing to list.
+// Every transaction's status is written when the list has run (the driver marks what
+// did not run NotReady). The usual set (all three encoders and the IMU burst) keeps its
+// layout in the slot: only the encoders' reads are rewritten.
 bool InputApp::planSlot(Slot& s, uint32_t now) {
-  s.n = 0;
+  uint8_t len[kEncoders];
+  bool all = true;
   for (uint8_t i = 0; i < kEncoders; ++i) {
-    s.enc[i] = 0xFF;
-    uint8_t len = 0;
-    encSkipped_[i] = !enc_[i]->planRead(&s.encReg[i], &len, &s.encKind[i]);
-    if (encSkipped_[i]) continue;
-    s.enc[i] = s.n;
-    I2cXfer& sel = s.x[s.n++];
-    sel.addr = mux_.address();
-    sel.w = &muxMask_[i];
-    sel.wlen = 1;
-    sel.r = 0;
-    sel.rlen = 0;
-    I2cXfer& rd = s.x[s.n++];
-    rd.addr = As5600::kAddress;
+    len[i] = 0;
+    encSkipped_[i] = !enc_[i]->planRead(&s.encReg[i], &len[i], &s.encKind[i]);
+    all = all && !encSkipped_[i];
+  }
+  const bool burst = imu_.burstDue();
+  if (!(all && burst) || !s.full) {
+    s.n = 0;
+    for (uint8_t i = 0; i < kEncoders; ++i) {
+      s.enc[i] = 0xFF;
+      if (encSkipped_[i]) continue;
+      s.enc[i] = s.n;
+      I2cXfer& sel = s.x[s.n++];
+      sel.addr = mux_.address();
+      sel.w = &muxMask_[i];
+      sel.wlen = 1;
+      sel.r = 0;
+      sel.rlen = 0;
+      I2cXfer& rd = s.x[s.n++];
+      rd.addr = As5600::kAddress;
+      rd.r = s.encBuf[i];
+    }
+    s.imu = 0xFF;
+    if (burst) {
+      static const uint8_t kReg = kRegAccelXoutH;
+      s.imu = s.n;
+      I2cXfer& b = s.x[s.n++];
+      b.addr = Mpu9250::kDefaultAddress;
+      b.w = &kReg;
+      b.wlen = 1;
+      b.r = s.imuBuf;
+      b.rlen = 14;
+    }
+    s.full = all && burst;
+  }
+  s.n = (uint8_t)(s.imu == 0xFF ? 0 : s.imu + 1u);
+  for (uint8_t i = 0; i < kEncoders; ++i) {
+    if (s.enc[i] == 0xFF) continue;
+    I2cXfer& rd = s.x[s.enc[i] + 1u];
     const bool pointer = s.encReg[i] != As5600::kNoPointerWrite;
     rd.w = pointer ? &s.encReg[i] : 0;
     rd.wlen = pointer ? 1 : 0;
-    rd.r = s.encBuf[i];
-    rd.rlen = len;
-  }
-  s.imu = 0xFF;
-  if (imu_.burstDue()) {
-    static const uint8_t kReg = kRegAccelXoutH;
-    s.imu = s.n;
-    I2cXfer& b = s.x[s.n++];
-    b.addr = Mpu9250::kDefaultAddress;
-    b.w = &kReg;
-    b.wlen = 1;
-    b.r = s.imuBuf;
-    b.rlen = 14;
+    rd.rlen = len[i];
+    if (s.n < s.enc[i] + 2u) s.n = (uint8_t)(s.enc[i] + 2u);
   }
   // The ToF while ranging: its status poll when due, the steps after a range is ready at
   // once; one at a time (the next one depends on this one's result).
@@ -357,7 +376,6 @@ bool InputApp::planSlot(Slot& s, uint32_t now) {
       t.rlen = rlen;
     }
   }
-  for (uint8_t i = 0; i < s.n; ++i) s.x[i].status = I2cStatus::NotReady;
   return s.n != 0;
 }
 

@@ -103,6 +103,7 @@ class InputApp {
     uint8_t tof;                 // index of the ToF ranging step in x, 0xFF = not in it
     uint8_t tofW[2];
     uint8_t tofBuf[2];
+    bool full;                   // x holds the usual layout: all encoders, then the IMU
   };
   enum Step : uint8_t { kStepEnc1, kStepEnc2, kStepEnc3, kStepImu, kStepTof };
 
