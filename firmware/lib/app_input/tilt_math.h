@@ -1,8 +1,9 @@
 // Accelerometer angles in integer arithmetic: atan2 of two raw accelerometer axes in
 // degrees without soft-float (the AVR has no FPU: atan2f + sqrtf cost ~0.2 ms per call).
 // atan(z) for z in [0, 1] from a table of atan(i / 128), i = 0..128, interpolated
-// linearly; other octants by symmetry. Error below 0.005 deg, less than one LSB of the
-// accelerometer at +-2 g (test_tilt checks it against atan2 over the whole circle).
+// linearly; other octants by symmetry. Error below 0.002 deg for atan2, below 0.005 deg
+// for the pitch of a vector of at least 0.5 g (the rounded square root), less than one
+// LSB of the accelerometer at +-2 g (test_tilt checks both against libm).
 #pragma once
 #include <stdint.h>
 
@@ -29,14 +30,28 @@ static const uint16_t kAtanQ10[129] CC_PROGMEM = {
 const int32_t kDeg90Q10 = 90L * 1024;
 const int32_t kDeg180Q10 = 180L * 1024;
 
+// floor(a * 65536 / b) for a <= b, b > 0, a and b below 2^16: shift-subtract, 17 steps
+// of 32-bit compare (a library 32-bit division costs ~3x that on the AVR).
+inline uint32_t fracQ16(uint32_t a, uint32_t b) {
+  uint32_t q = 0;
+  for (uint8_t i = 0; i < 17; ++i) {
+    q <<= 1;
+    if (a >= b) {
+      a -= b;
+      q |= 1u;
+    }
+    a <<= 1;
+  }
+  return q;
+}
+
 // atan(a / b) in degrees x 1024 for 0 <= a <= b, b > 0.
 inline int32_t atanRatioQ10(uint32_t a, uint32_t b) {
-  // z = a / b in Q16; a < 2^16 keeps a << 16 inside 32 bits
-  while (a >= 0x10000ul) {
+  while (b >= 0x10000ul) {  // both below 2^16 (a <= b)
     a >>= 1;
     b >>= 1;
   }
-  const uint32_t z = (a << 16) / b;  // 0..65536
+  const uint32_t z = fracQ16(a, b);  // 0..65536
   const uint16_t i = (uint16_t)(z >> 9);
   const uint16_t frac = (uint16_t)(z & 0x1FFu);
   const int32_t t0 = (int32_t)CC_PGM_WORD(&kAtanQ10[i]);
@@ -55,7 +70,7 @@ inline int32_t atan2DegQ10(int32_t y, int32_t x) {
   return y < 0 ? -a : a;
 }
 
-// Integer square root: floor(sqrt(v)).
+// Integer square root, rounded to the nearest integer.
 inline uint32_t isqrt32(uint32_t v) {
   uint32_t r = 0;
   uint32_t bit = 1ul << 30;
@@ -69,7 +84,7 @@ inline uint32_t isqrt32(uint32_t v) {
     }
     bit >>= 2;
   }
-  return r;
+  return v > r ? r + 1u : r;  // v is now the remainder: v - r^2 > r means past r + 1/2
 }
 
 // Accelerometer pitch atan2(-ax, sqrt(ay^2 + az^2)) and roll atan2(ay, az), deg x 1024.
