@@ -26,7 +26,7 @@ struct I2cXfer {
 
 class I2cAsync {
  public:
-  static const uint8_t kMaxQueued = 2;
+  static const uint8_t kMaxQueued = 3;
   // Starts the list, or queues it behind the one running; the list and its buffers stay
   // untouched until listsDone() has counted it. False (nothing started) while one list
   // runs and kMaxQueued are queued.

@@ -12,9 +12,11 @@ const uint8_t kGo = _BV(TWINT) | _BV(TWEN) | _BV(TWIE);
 volatile bool g_running = false;
 cc::I2cXfer* g_end = 0;  // one past the last of the running list
 // Lists waiting behind the running one, oldest first: g_queued[0] with cc_twi.queuedN
-// transactions (0 = none), g_queued[1] with g_queuedN2.
-cc::I2cXfer* g_queued[2] = {0, 0};
-uint8_t g_queuedN2 = 0;
+// transactions (0 = none; the interrupt's assembly reads it), the others with
+// g_queuedLen[k].
+const uint8_t kQ = cc::I2cAsync::kMaxQueued;
+cc::I2cXfer* g_queued[kQ];
+uint8_t g_queuedLen[kQ];  // [0] unused: cc_twi.queuedN
 volatile uint8_t g_done = 0;      // lists that have run
 
 }  // namespace
@@ -80,9 +82,10 @@ inline void next(cc::I2cStatus s, bool written) {
     x = g_queued[0];
     g_end = x + g_queuedN;
     cc_twi.last = g_end - 1;
-    g_queued[0] = g_queued[1];
-    g_queuedN = g_queuedN2;
-    g_queuedN2 = 0;
+    for (uint8_t k = 1; k < kQ; ++k) g_queued[k - 1] = g_queued[k];
+    g_queuedN = g_queuedLen[1];
+    for (uint8_t k = 1; k + 1 < kQ; ++k) g_queuedLen[k] = g_queuedLen[k + 1];
+    g_queuedLen[kQ - 1] = 0;
   }
   if (!written) TWCR = kGo | _BV(TWSTA) | _BV(TWSTO);
   g_x = x;
@@ -356,11 +359,15 @@ bool AvrTwiAsync::startList(I2cXfer* list, uint8_t n) {
     g_queued[0] = list;
     g_queuedN = n;
     noteMore();
-  } else if (!g_queuedN2) {
-    g_queued[1] = list;
-    g_queuedN2 = n;
   } else {
     ok = false;
+    for (uint8_t k = 1; k < kQ; ++k) {
+      if (g_queuedLen[k]) continue;
+      g_queued[k] = list;
+      g_queuedLen[k] = n;
+      ok = true;
+      break;
+    }
   }
   SREG = sreg;
   return ok;
@@ -392,9 +399,10 @@ bool AvrTwiAsync::busy() {
       g_queuedN = 0;
       ++done;
     }
-    if (g_queuedN2) {
-      for (uint8_t k = 0; k < g_queuedN2; ++k) g_queued[1][k].status = I2cStatus::NotReady;
-      g_queuedN2 = 0;
+    for (uint8_t q = 1; q < kQ; ++q) {
+      if (!g_queuedLen[q]) continue;
+      for (uint8_t k = 0; k < g_queuedLen[q]; ++k) g_queued[q][k].status = I2cStatus::NotReady;
+      g_queuedLen[q] = 0;
       ++done;
     }
     g_done = (uint8_t)(g_done + done);
