@@ -622,12 +622,12 @@ void InputApp::poll() {
 
   // Diagnostics (a VAL chunk or an STA line costs ~0.65 / ~0.83 ms of AVR CPU) only in
   // an iteration that has been short so far, or after kMaxDiagSkips skips while it is
-  // under 1.5 x diagStartUs; the lists queued in the TWI driver keep the bus busy
+  // under 1.25 x diagStartUs; the lists queued in the TWI driver keep the bus busy
   // meanwhile.
   const uint32_t soFar = s1 - t0 - listUsThisIter_;
   const bool diagNow = soFar < cfg_.diagStartUs ||
                        (diagSkipped_ >= kMaxDiagSkips &&
-                        soFar < cfg_.diagStartUs + cfg_.diagStartUs / 2u);
+                        soFar < cfg_.diagStartUs + cfg_.diagStartUs / 4u);
   if (diag_ && diagNow) {
     diagSkipped_ = 0;
     const uint32_t ms = msAt(s1);

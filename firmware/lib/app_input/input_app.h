@@ -23,7 +23,7 @@
 //     tilt, ToF range), sample_counter and cycle_us are the last completed set's, filled
 //     into the TxPDO when it is published, so it always carries one coherent set;
 //   - diagnostics (VAL chunk, STA, ESC line, at most one EVT) only in an iteration that
-//     is still shorter than diagStartUs (after kMaxDiagSkips skips: 1.5 x diagStartUs);
+//     is still shorter than diagStartUs (after kMaxDiagSkips skips: 1.25 x diagStartUs);
 //     events wait while a VAL line is in progress (an EVT would complete it at once).
 // The bus is wrapped in a RecoveringI2cBus: a hung transaction triggers one bus clear.
 #pragma once
