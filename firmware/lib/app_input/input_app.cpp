@@ -266,13 +266,14 @@ bool hangs(I2cStatus s) {
 }
 }  // namespace
 
-// A sensor needs a synchronous step (bus idle, no list in flight): the ToF while it
+// A sensor needs a synchronous step (bus idle, no list in flight): one that a hung list
+// did not reach (recheck_), every sensor in turn while the bus is stuck, the ToF while it
 // initialises or, backing off, when its poll is due (ranging, its steps are listed), an
 // encoder that cannot be listed for another
 // reason than its back-off wait (the mux backs off: update() retries the select), the
 // IMU when its next update is not the plain burst (init, health check, back-off).
 bool InputApp::needsSlowStep(uint32_t now) const {
-  if (bus_.stuck()) return true;  // the synchronous steps retry the bus clear
+  if (bus_.stuck() || recheck_) return true;  // the synchronous steps retry the bus clear
   if (tof_.state() == Vl53l0x::State::Init ||
       (!tof_.ranging() && (uint32_t)(now - lastTofPollUs_) >= cfg_.tofPollUs))
     return true;
@@ -295,9 +296,11 @@ bool InputApp::slowStep(uint32_t now) {
   const bool stuck = bus_.stuck();
   for (uint8_t k = 0; k < kEncoders + 1; ++k) {
     const uint8_t c = (uint8_t)((slowNext_ + k) % (kEncoders + 1));
-    const bool need = stuck || (c < kEncoders ? encSkipped_[c] && !enc_[c]->backingOff()
-                                              : !imu_.burstDue());
+    const bool need = stuck || (recheck_ & (1u << c)) ||
+                      (c < kEncoders ? encSkipped_[c] && !enc_[c]->backingOff()
+                                     : !imu_.burstDue());
     if (!need) continue;
+    recheck_ = (uint8_t)(recheck_ & ~(1u << c));
     slowNext_ = (uint8_t)((c + 1) % (kEncoders + 1));
     runStep(c < kEncoders ? c : (uint8_t)kStepImu, clock_.micros());
     if (c < kEncoders) encSkipped_[c] = false;
@@ -384,6 +387,15 @@ bool InputApp::planSlot(Slot& s, uint32_t now) {
 bool InputApp::finishSlot(Slot& s, uint32_t now) {
   bool hung = false;
   for (uint8_t i = 0; i < s.n; ++i) hung = hung || hangs(s.x[i].status);
+  if (hung) {
+    // The sensors behind the hung transaction were not tried: each gets a synchronous
+    // step of its own, so one that keeps hanging first cannot hide the others.
+    for (uint8_t i = 0; i < kEncoders; ++i)
+      if (s.enc[i] != 0xFF && s.x[s.enc[i]].status == I2cStatus::NotReady)
+        recheck_ = (uint8_t)(recheck_ | (1u << i));
+    if (s.imu != 0xFF && s.x[s.imu].status == I2cStatus::NotReady)
+      recheck_ = (uint8_t)(recheck_ | (1u << kEncoders));
+  }
   for (uint8_t i = 0; i < kEncoders; ++i) {
     const uint8_t k = s.enc[i];
     if (k == 0xFF) continue;

@@ -190,7 +190,8 @@ class InputApp {
   bool encSkipped_[kEncoders];  // planRead() gave nothing in the last plan
   bool tofListed_ = false;     // a ToF step is in a list in flight
   bool planStopped_ = false;
-  bool hungPending_ = false;  // a list left the bus hung: clear it once none is in flight  // a sensor needs a synchronous step: no new list until it ran
+  bool hungPending_ = false;
+  uint8_t recheck_ = 0;  // bit per encoder, then the IMU: not reached by a hung list  // a list left the bus hung: clear it once none is in flight  // a sensor needs a synchronous step: no new list until it ran
   uint8_t slowNext_ = 0;  // round robin over the sensors that need a synchronous step
 
   uint32_t ms_ = 0, msUs_ = 0;  // msAt(): ms_ = msUs_ / 1000

@@ -150,14 +150,20 @@ I2cStatus As5600::finishPlannedRead(uint8_t planned, I2cStatus selectStatus,
                                     I2cStatus readStatus, const uint8_t* b) {
   const uint8_t kind = (uint8_t)(planned & 3u);
   if ((uint8_t)(planned >> 2) != gen_) return I2cStatus::NotReady;  // failed meanwhile
-  // not run (the list ended at an earlier hung transaction): the pointer is unknown
-  if (selectStatus == I2cStatus::NotReady || readStatus == I2cStatus::NotReady) {
+  // A transaction that did not run (the list ended at an earlier hung one): no update,
+  // the pointer is unknown. One that ran and failed (a hung select included) is this
+  // sensor's failure.
+  if (selectStatus == I2cStatus::NotReady) {
     pointerAnchored_ = false;
     return I2cStatus::NotReady;
   }
   if (mux_) {
     mux_->noteSelect((uint8_t)(1u << channel_), selectStatus);
     if (selectStatus != I2cStatus::Ok) return fail(selectStatus);
+  }
+  if (readStatus == I2cStatus::NotReady) {
+    pointerAnchored_ = false;
+    return I2cStatus::NotReady;
   }
   if (readStatus != I2cStatus::Ok) return fail(readStatus);
   return afterRead(kind, b);
