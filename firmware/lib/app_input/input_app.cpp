@@ -604,12 +604,10 @@ void InputApp::reportChanges(uint32_t ms, uint16_t h) {
 
 void InputApp::poll() {
   const uint32_t t0 = clock_.micros();
-  // Publish: at once when health / counters / command ack changed (a fault shows in the
-  // next PDO), a new set at most every minPublishGapUs, and at least every
-  // maxPublishGapUs (commands, ESC status, PDI bring-up).
-  const uint32_t gap = t0 - lastPublishUs_;
-  if (statusPending_ || (setPending_ && gap >= cfg_.minPublishGapUs) ||
-      gap >= cfg_.maxPublishGapUs) {
+  // Publish what the previous iteration produced: a completed set, changed health /
+  // counters / command ack (a fault shows in the next PDO), or after maxPublishGapUs
+  // without either (commands, ESC status, PDI bring-up).
+  if (statusPending_ || setPending_ || (uint32_t)(t0 - lastPublishUs_) >= cfg_.maxPublishGapUs) {
     if (valuesDue_) fillValues();
     uint8_t rxBuf[sizeof(cc_input_slave_rx_t)];
     esc_.exchange(reinterpret_cast<const uint8_t*>(&tx_), (uint8_t)sizeof tx_, rxBuf,

@@ -10,9 +10,10 @@
 // when due) is a background transfer list. Up to three lists are in flight: one runs, two
 // wait in the TWI driver and start the moment the one before ends, so the bus runs back
 // to back while the CPU catches up. poll() is one cooperative, never-blocking iteration:
-//   - process-data exchange with the ESC: at once when health, error counters or the
-//     command ack changed (a fault shows in the next PDO), a new set at most every
-//     minPublishGapUs (1 ms: the master's fastest cycle), at least every maxPublishGapUs;
+//   - process-data exchange with the ESC when there is something new: a completed set
+//     (every one: the host control loop's error grows with the age of the data it reads),
+//     changed health, error counters or command ack (a fault shows in the next PDO), and
+//     at least every maxPublishGapUs (commands, ESC status, PDI bring-up);
 //   - master command handling (command/command_seq -> command_ack/command_result);
 //   - the sensors: every list that has run (one, a second in a short iteration) goes to
 //     the drivers and is a completed set (IMU sample through the tilt filter), then the
@@ -56,7 +57,6 @@ class InputApp {
 
   struct Config {
     uint32_t tofPollUs;       // VL53L0X poll interval while ranging (it ranges every ~33 ms)
-    uint32_t minPublishGapUs; // ESC exchange at most this often (a new set or status waits)
     uint32_t maxPublishGapUs; // ESC exchange at least this often, fresh data or not
     uint32_t diagStartUs;     // diag work only while the iteration is shorter than this
     float tiltTauS;           // complementary filter time constant
@@ -64,7 +64,6 @@ class InputApp {
   static Config defaultConfig() {
     Config c;
     c.tofPollUs = 4000;
-    c.minPublishGapUs = 1000;
     c.maxPublishGapUs = 2000;
     c.diagStartUs = 500;
     c.tiltTauS = 0.5f;
