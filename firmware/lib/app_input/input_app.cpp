@@ -428,11 +428,10 @@ bool InputApp::finishSlot(Slot& s, uint32_t now) {
 // two lists in flight (the bus starts the queued one the moment the running one ends).
 // When a sensor needs a synchronous step, no new list is planned; once the bus is idle
 // the step runs and listing resumes.
-void InputApp::pollSensorsAsync(uint32_t t0) {
-  async_->busy();  // ends a hung list (its deadline)
-  // One list per call, a second only in a short iteration: a caller that is behind
-  // catches up over the next iterations while the queued lists keep the bus busy.
-  uint32_t now = t0;  // the sets' time: when this iteration found them done
+// The lists that have run, oldest first, each one a completed set: one per call, a
+// second only in a short iteration (a caller that is behind catches up over the next
+// iterations while the queued lists keep the bus busy). now: the sets' time.
+void InputApp::finishDone(uint32_t t0, uint32_t now) {
   for (uint8_t k = 0; k < 2 && inFlight_ != 0 && async_->listsDone() != listsSeen_; ++k) {
     if (k == 1 && (uint32_t)(clock_.micros() - t0) >= cfg_.diagStartUs) break;
     ++listsSeen_;
@@ -441,6 +440,20 @@ void InputApp::pollSensorsAsync(uint32_t t0) {
     --inFlight_;
     setDone(now);
   }
+}
+
+void InputApp::pollSensorsAsync(uint32_t t0) {
+  async_->busy();  // ends a hung list (its deadline)
+  uint32_t now = t0;
+  finishDone(t0, now);
+  startLists(now);
+  // A list that ran at once (the host's ImmediateI2cAsync: nothing overlaps there) is
+  // this iteration's set, as its bytes were read now; on the board lists take ~0.9 ms.
+  if (inFlight_ != 0 && async_->listsDone() != listsSeen_) finishDone(t0, clock_.micros());
+}
+
+// New lists into the free slots, or the synchronous steps once the bus is idle.
+void InputApp::startLists(uint32_t now) {
   if (hungPending_) {  // no new list until the bus clear, as RecoveringI2cBus does
     if (inFlight_ != 0) return;
     hungPending_ = false;

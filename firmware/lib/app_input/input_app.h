@@ -111,6 +111,8 @@ class InputApp {
   void reinitSensors();
   void runStep(uint8_t step, uint32_t now);
   void pollSensorsAsync(uint32_t t0);
+  void finishDone(uint32_t t0, uint32_t now);
+  void startLists(uint32_t now);
   bool needsSlowStep(uint32_t now) const;
   bool slowStep(uint32_t now);
   bool planSlot(Slot& s, uint32_t now);
