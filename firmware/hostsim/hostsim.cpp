@@ -135,7 +135,7 @@ struct InputSlave : Slave {
     diag->setValFieldsPerCall(4);
   }
   void begin() override {
-    app = new (appStore) cc::InputApp(bus, nullptr, esc, nv, clock, diag);
+    app = new (appStore) cc::InputApp(bus, async, esc, nv, clock, diag);
     if (diag) diag->begin(millis());
     app->begin();
   }
@@ -155,6 +155,7 @@ struct InputSlave : Slave {
   emu::EmuVl53l0x tof;
   emu::EmuMpu9250 imu;
   RamNv nv;
+  cc::ImmediateI2cAsync async{bus};  // the sample sets' lists, run at once on the emulated bus
   cc::InputApp* app = 0;
   alignas(cc::InputApp) unsigned char appStore[sizeof(cc::InputApp)];
   alignas(cc::diag::StaticChannel<1024>) unsigned char diagStore[sizeof(cc::diag::StaticChannel<1024>)];

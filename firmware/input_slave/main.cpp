@@ -54,7 +54,7 @@ void setup() {
   // a whole line would cost one iteration ~2 ms on the Mega, ~0.75 ms on the Uno).
   g_diag->setValFieldsPerCall(4);
   cc::InputApp::Config cfg = cc::InputApp::defaultConfig();
-  static cc::InputApp app(g_wire, &g_twiList, g_esc, g_eeprom, g_clock, g_diag, cfg);
+  static cc::InputApp app(g_wire, g_twiList, g_esc, g_eeprom, g_clock, g_diag, cfg);
   g_app = &app;
 
   g_diag->begin(millis());

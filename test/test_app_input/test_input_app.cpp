@@ -62,11 +62,6 @@ uint16_t errorsOf(const cc_input_slave_tx_t& t, int s) {
   }
 }
 
-// The whole suite runs twice (main()): the sample sets as background transfer lists
-// (cc::ImmediateI2cAsync on the same emulated bus, as the board image), then synchronous
-// transactions (the host simulator's build).
-bool g_async = true;
-
 struct Rig {
   emu::VirtualClock clock{1000};
   emu::EmuBus bus{clock, 400000u, 450u};  // the input slave's AvrTwiBus timeout
@@ -104,7 +99,7 @@ struct Rig {
   }
   void boot() {
     if (app) app->~InputApp();
-    app = new (appStore) InputApp(bus, g_async ? &async : nullptr, esc, nv, clock, diag);
+    app = new (appStore) InputApp(bus, async, esc, nv, clock, diag);
     app->begin();
   }
 
@@ -211,9 +206,8 @@ TEST(InputApp, EncodersAndImuEveryCycleAtAbout1kHz) {
   EXPECT_NEAR((double)cycles, (double)samples, 2.0);
 }
 
-// Background lists: the set is one list (cc::ImmediateI2cAsync runs it at once on the
-// emulated bus), every encoder and the IMU in the same iteration. Synchronous: one sensor
-// transaction group per iteration: enc1, enc2, enc3, IMU, (ToF when due).
+// The sample set is one list (cc::ImmediateI2cAsync runs it at once on the emulated
+// bus): every encoder and the IMU in the same iteration, the ToF every few sets.
 TEST(InputApp, OneSensorPerIteration) {
   Rig r;
   r.settle();
@@ -224,18 +218,11 @@ TEST(InputApp, OneSensorPerIteration) {
   for (int i = 0; i < 2000; ++i) {
     for (int s = 0; s < kSensors; ++s) before[s] = devs[s]->transactions();
     r.iterate();
-    int touched = 0;
     for (int s = 0; s < kSensors; ++s)
-      if (devs[s]->transactions() != before[s]) {
-        ++touched;
-        ++sensorIterations[s];
-      }
-    if (!g_async) {
-      ASSERT_LE(touched, 1) << "iteration " << i;
-    }
+      if (devs[s]->transactions() != before[s]) ++sensorIterations[s];
   }
   // every encoder and the IMU once per set, the ToF polled every few sets
-  const double tol = g_async ? 0.05 * sensorIterations[kImu] : 1.0;
+  const double tol = 0.05 * sensorIterations[kImu];
   EXPECT_NEAR(sensorIterations[kEnc1], sensorIterations[kImu], tol);
   EXPECT_NEAR(sensorIterations[kEnc3], sensorIterations[kImu], tol);
   EXPECT_GT(sensorIterations[kTof], 50u);
@@ -669,9 +656,5 @@ TEST(InputApp, EverySensorMissingFromBootReportsEachOnce) {
 // offline stand-in and CMake, gtest_main's is then simply not linked.
 int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);
-  const int async = RUN_ALL_TESTS();
-  std::printf("[figure] --- the same suite with synchronous transactions ---\n");
-  g_async = false;
-  const int sync = RUN_ALL_TESTS();
-  return async != 0 ? async : sync;
+  return RUN_ALL_TESTS();
 }

@@ -12,7 +12,6 @@ namespace {
 
 const float kRadPerCount = 6.28318530718f / 4096.0f;
 const uint8_t kMaxDiagSkips = 8;
-const uint8_t kMaxDiagSkipsSync = 3;  // a set has at most two long iterations
 const uint8_t kMaxEventDefers = 32;
 // health .. command_result: what changes between sets (faults, command acks)
 const uint8_t kStatusOffset = CC_INPUT_SLAVE_TX_OFFSET_HEALTH;
@@ -46,7 +45,7 @@ const uint8_t kMagnetShift[InputApp::kEncoders] = {CC_INPUT_SLAVE_TX_HEALTH_ENC1
 
 }  // namespace
 
-InputApp::InputApp(I2cBus& bus, I2cAsync* async, Esc& esc, NvStore& nv, const Clock& clock,
+InputApp::InputApp(I2cBus& bus, I2cAsync& async, Esc& esc, NvStore& nv, const Clock& clock,
                    diag::Channel* diag, const Config& config)
     : bus_(bus, clock),
       esc_(esc),
@@ -65,7 +64,7 @@ InputApp::InputApp(I2cBus& bus, I2cAsync* async, Esc& esc, NvStore& nv, const Cl
       tilt_(config.tiltTauS),
 #endif
       zeros_(nv),
-      async_(async) {
+      async_(&async) {
   enc_[0] = &enc1_;
   enc_[1] = &enc2_;
   enc_[2] = &enc3_;
@@ -641,26 +640,7 @@ void InputApp::poll() {
 
   const uint32_t before = cycles_;
   listUsThisIter_ = 0;
-  if (async_) {
-    pollSensorsAsync(t0);
-  } else {
-    // Synchronous (the host simulator's build): one sensor step per iteration, the set
-    // complete at the IMU step, the ToF polled after it when due.
-    const uint32_t s0 = clock_.micros();
-    const uint8_t step = nextStep_;
-    runStep(step, s0);
-    const uint32_t e = clock_.micros();
-    busUsThisIter_ = e - s0;
-    if (step == kStepImu) {
-      setDone(e);
-      nextStep_ = (tof_.state() == Vl53l0x::State::Init ||
-                   (uint32_t)(e - lastTofPollUs_) >= cfg_.tofPollUs)
-                      ? (uint8_t)kStepTof
-                      : (uint8_t)kStepEnc1;
-    } else {
-      nextStep_ = step == kStepTof ? (uint8_t)kStepEnc1 : (uint8_t)(step + 1u);
-    }
-  }
+  pollSensorsAsync(t0);
   const bool setFilled = cycles_ != before;
   const uint32_t s1 = clock_.micros();
   fillStatus();
@@ -672,10 +652,9 @@ void InputApp::poll() {
   // under 1.25 x diagStartUs; the lists queued in the TWI driver keep the bus busy
   // meanwhile.
   const uint32_t soFar = s1 - t0 - listUsThisIter_;
-  const bool diagNow =
-      async_ ? soFar < cfg_.diagStartUs || (diagSkipped_ >= kMaxDiagSkips &&
-                                            soFar < cfg_.diagStartUs + cfg_.diagStartUs / 4u)
-             : soFar < cfg_.diagStartUs || diagSkipped_ >= kMaxDiagSkipsSync;
+  const bool diagNow = soFar < cfg_.diagStartUs ||
+                       (diagSkipped_ >= kMaxDiagSkips &&
+                        soFar < cfg_.diagStartUs + cfg_.diagStartUs / 4u);
   if (diag_ && diagNow) {
     diagSkipped_ = 0;
     const uint32_t ms = msAt(s1);

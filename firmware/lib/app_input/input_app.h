@@ -71,10 +71,8 @@ class InputApp {
   }
 
   // async moves the sample sets' bytes on the same bus as `bus` (which the synchronous
-  // steps use while no list is in flight). Null: every transaction synchronous, one
-  // sensor step per iteration (the host simulator's build, firmware/hostsim: the host
-  // control loop's figures are tuned on that timing).
-  InputApp(I2cBus& bus, I2cAsync* async, Esc& esc, NvStore& nv, const Clock& clock,
+  // steps use while no list is in flight).
+  InputApp(I2cBus& bus, I2cAsync& async, Esc& esc, NvStore& nv, const Clock& clock,
            diag::Channel* diag = 0, const Config& config = defaultConfig());
 
   void begin();
@@ -162,7 +160,6 @@ class InputApp {
   uint32_t cycleStartUs_ = 0;
   uint32_t lastTofPollUs_ = 0;
   uint32_t lastPublishUs_ = 0;
-  uint8_t nextStep_ = kStepEnc1;  // synchronous mode
   bool statusPending_ = true;  // health .. command_result differ from the last PDO
   bool setPending_ = false;    // a set completed since the last PDO
   uint8_t diagSkipped_ = 0;  // consecutive iterations without diag work
