@@ -1,6 +1,7 @@
 """Fixtures for the simavr runs of the real firmware images.
 
-* `harness`: tools/simavr/cc_simavr, built with make (or cc) into build/simavr/.
+* `harness`: tools/simavr/cc_simavr, built with make into build/simavr/ (C++, with the
+  device models of firmware/lib/emu_i2c and emu_esc compiled in).
   Skipped when libsimavr's headers/library or libelf are missing.
 * `images`: input_slave / output_slave .elf from `pio run` with the unchanged
   platformio.ini, built into a private build dir (build/simavr/pio) so that this suite
@@ -45,13 +46,9 @@ def harness() -> Path:
     if not Path("/usr/include/libelf.h").is_file() and not Path("/usr/include/gelf.h").is_file():
         pytest.skip("libelf headers missing: apt-get install libelf-dev")
     exe = BUILD / "cc_simavr"
-    if shutil.which("make"):
-        cmd = ["make", "-s", "-C", str(REPO / "tools" / "simavr"), f"OUT={BUILD}"]
-    else:
-        BUILD.mkdir(parents=True, exist_ok=True)
-        cmd = [os.environ.get("CC", "cc"), "-O2", "-std=gnu11", "-Wall", "-Wextra", "-Werror",
-               "-I/usr/include/simavr", "-o", str(exe),
-               str(REPO / "tools" / "simavr" / "cc_simavr.c"), "-lsimavr", "-lelf"]
+    if not shutil.which("make") or not shutil.which(os.environ.get("CXX", "c++")):
+        pytest.skip("make / a C++ compiler missing: the simavr harness cannot be built")
+    cmd = ["make", "-s", "-C", str(REPO / "tools" / "simavr"), f"OUT={BUILD}"]
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     if res.returncode != 0 or not exe.is_file():
         out = res.stdout + res.stderr

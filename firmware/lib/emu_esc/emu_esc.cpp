@@ -102,13 +102,16 @@ uint32_t EmuEsc::readRegister(uint16_t a) {
     if (rdCount_ == 0) rdBusy_ = false;
     return v;
   }
+  if (a == 0x064) ++byteTestReads_;
   if (!ready()) return 0;  // before READY the PDI returns nothing useful
   switch (a) {
     case 0x050:
       return kIdRev;
     case 0x064:
+      ++byteTestOk_;
       return kByteTest;
     case 0x074:
+      ++hwCfgReady_;
       return kHwCfgReady;
     case 0x300:
       return csrData_;
@@ -141,7 +144,14 @@ void EmuEsc::writeRegister(uint16_t a, uint32_t v) {
       uint32_t at = (uint32_t)base + wrOffset_;
       if (at < size_) esc_[at] = (uint8_t)(v >> (8u * i));
     }
-    if (wrOffset_ >= len) wrBusy_ = false;
+    if (wrOffset_ >= len) {
+      wrBusy_ = false;
+      lastWrite_.addr = base;
+      lastWrite_.len = len;
+      lastWrite_.atNs = clock_.nanos();
+      for (uint16_t i = 0; i < len && i < sizeof(lastWrite_.data); ++i)
+        lastWrite_.data[i] = (uint32_t)base + i < size_ ? esc_[base + i] : 0;
+    }
     return;
   }
   if (!ready()) return;
@@ -163,6 +173,8 @@ void EmuEsc::writeRegister(uint16_t a, uint32_t v) {
         return;
       }
       if (v & 0x40000000UL) {
+        ++csrReads_;
+        if (addr == 0x130) ++alReads_;
         updateWatchdog();
         uint32_t d = 0;
         for (uint8_t i = 0; i < size; ++i) d |= (uint32_t)esc_[addr + i] << (8u * i);

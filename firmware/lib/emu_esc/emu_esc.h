@@ -64,6 +64,20 @@ class EmuEsc : public cc::SpiBus {
   uint32_t transactions() const { return transactions_; }      // CS low..high cycles
   uint32_t spiBytes() const { return spiBytes_; }              // bytes clocked while selected
   uint64_t busyNs() const { return totalNs_; }
+  uint32_t byteTestReads() const { return byteTestReads_; }
+  uint32_t byteTestOkReads() const { return byteTestOk_; }    // after READY
+  uint32_t hwCfgReadyReads() const { return hwCfgReady_; }
+  uint32_t csrReads() const { return csrReads_; }
+  uint32_t csrWrites() const { return csrAccesses_ - csrReads_; }
+  uint32_t alStatusReads() const { return alReads_; }         // CSR reads of 0x130
+  // The last completed process RAM write (the firmware's inputs image).
+  struct PramWrite {
+    uint16_t addr;
+    uint16_t len;
+    uint64_t atNs;
+    uint8_t data[64];
+  };
+  const PramWrite& lastPramWrite() const { return lastWrite_; }
 
  private:
   enum class Phase : uint8_t { Idle, Cmd, AddrHi, AddrLo, Data, Ignore };
@@ -105,6 +119,8 @@ class EmuEsc : public cc::SpiBus {
 
   uint32_t resets_ = 0, pramReads_ = 0, pramWrites_ = 0, csrAccesses_ = 0, protocolErrors_ = 0;
   uint32_t transactions_ = 0, spiBytes_ = 0;
+  uint32_t byteTestReads_ = 0, byteTestOk_ = 0, hwCfgReady_ = 0, csrReads_ = 0, alReads_ = 0;
+  PramWrite lastWrite_ = {};
 };
 
 }  // namespace emu

@@ -137,7 +137,11 @@ I2cStatus EmuBus::deliver(Device** hit, uint8_t n, const uint8_t* w, uint8_t wle
     spend(timeoutNs);
     return I2cStatus::Timeout;
   }
-  for (uint8_t k = 0; k < n; ++k) ++hit[k]->transactions_;
+  for (uint8_t k = 0; k < n; ++k) {
+    ++hit[k]->transactions_;
+    if (doWrite) hit[k]->bytesWritten_ += wlen;
+    if (doRead) hit[k]->bytesRead_ += rlen;
+  }
 
   if (doWrite) {
     for (uint8_t k = 0; k < n; ++k) hit[k]->onStart(false, clock_.nanos());
@@ -173,6 +177,79 @@ I2cStatus EmuBus::deliver(Device** hit, uint8_t n, const uint8_t* w, uint8_t wle
   for (uint8_t k = 0; k < n; ++k) hit[k]->onStop();
   spend(bitsToNs(bits + 1u));  // + STOP
   return I2cStatus::Ok;
+}
+
+bool EmuBus::byteStart(uint8_t addr, bool read) {
+  tickDevices();
+  Device* hit[kMaxDevices];
+  uint8_t n = 0;
+  for (uint8_t i = 0; i < count_; ++i) {
+    if (devs_[i]->address_ == addr && visible(*devs_[i])) hit[n++] = devs_[i];
+  }
+  // A repeated START to another device ends the previous one's part of the transaction.
+  for (uint8_t k = 0; k < curN_; ++k) {
+    bool again = false;
+    for (uint8_t j = 0; j < n; ++j) again = again || hit[j] == cur_[k];
+    if (!again) cur_[k]->onStop();
+  }
+  const bool repeated = curOpen_;
+  curN_ = 0;
+  curOpen_ = true;
+  if (!repeated) ++transactions_;
+  if (n == 0) return false;
+  Faults& f = hit[0]->faults;  // faults are taken from the first responder
+  curFaults_ = &f;
+  if (!repeated && f.after) {
+    --f.after;
+    curFaults_ = 0;
+  } else if (f.addrNack) {
+    if (f.addrNack != Faults::kForever) --f.addrNack;
+    return false;
+  }
+  for (uint8_t k = 0; k < n; ++k) {
+    if (!repeated) ++hit[k]->transactions_;
+    hit[k]->onStart(read, clock_.nanos());
+    cur_[k] = hit[k];
+  }
+  curN_ = n;
+  curFirst_ = !read;
+  return true;
+}
+
+bool EmuBus::byteWrite(uint8_t byte) {
+  if (curN_ == 0) return false;
+  if (curFaults_ && curFaults_->dataNack) {
+    if (curFaults_->dataNack != Faults::kForever) --curFaults_->dataNack;
+    return false;
+  }
+  bool ack = false;
+  for (uint8_t k = 0; k < curN_; ++k) {
+    ++cur_[k]->bytesWritten_;
+    ack = cur_[k]->onWrite(byte, curFirst_) || ack;
+  }
+  curFirst_ = false;
+  return ack;
+}
+
+uint8_t EmuBus::byteRead() {
+  uint8_t v = 0xFF;  // open drain: several drivers give the wired AND
+  for (uint8_t k = 0; k < curN_; ++k) {
+    ++cur_[k]->bytesRead_;
+    v &= cur_[k]->onRead();
+  }
+  if (curN_ && curFaults_ && curFaults_->corruptReads) {
+    Faults& f = *curFaults_;
+    if (f.corruptReads != Faults::kForever) --f.corruptReads;
+    v = f.corruptReplace ? f.corruptMask : (uint8_t)(v ^ f.corruptMask);
+  }
+  return v;
+}
+
+void EmuBus::byteStop() {
+  for (uint8_t k = 0; k < curN_; ++k) cur_[k]->onStop();
+  curN_ = 0;
+  curOpen_ = false;
+  curFaults_ = 0;
 }
 
 I2cStatus EmuBus::write(uint8_t addr, const uint8_t* data, uint8_t len) {

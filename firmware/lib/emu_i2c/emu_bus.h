@@ -60,6 +60,8 @@ class Device {
 
   uint32_t transactions() const { return transactions_; }
   uint32_t powerOns() const { return powerOns_; }
+  uint32_t bytesWritten() const { return bytesWritten_; }  // data bytes, incl. pointers
+  uint32_t bytesRead() const { return bytesRead_; }
 
   // Protocol hooks, called by the bus while the device is visible.
   virtual void powerOnReset() = 0;
@@ -78,6 +80,8 @@ class Device {
   uint32_t absentToUs_ = 0;
   uint32_t transactions_ = 0;
   uint32_t powerOns_ = 0;
+  uint32_t bytesWritten_ = 0;
+  uint32_t bytesRead_ = 0;
   EmuTca9548a* mux_ = 0;
   uint8_t channel_ = 0;
 };
@@ -126,6 +130,16 @@ class EmuBus : public cc::I2cBus {
   void idle(uint32_t us);
   void tickDevices();
 
+  // Byte-level access for a master that clocks the bus itself (the simavr harness: one
+  // call per TWI event of the AVR, time kept by whoever sets the VirtualClock). The same
+  // topology, presence and fault rules as the transactions above; no bus time is spent.
+  // A START while one is open is a repeated START. Faults applied: addrNack, dataNack,
+  // corruptReads (with `after`).
+  bool byteStart(uint8_t addr, bool read);  // START/Sr + address byte: ACK?
+  bool byteWrite(uint8_t byte);             // data byte: ACK?
+  uint8_t byteRead();                       // the addressed devices' wired AND
+  void byteStop();
+
  private:
   cc::I2cStatus transact(uint8_t addr, const uint8_t* w, uint8_t wlen, uint8_t* r,
                          uint8_t rlen, bool doWrite, bool doRead);
@@ -137,6 +151,12 @@ class EmuBus : public cc::I2cBus {
   void spend(uint64_t ns);
 
   VirtualClock& clock_;
+  // byte-level session
+  Device* cur_[kMaxDevices];
+  uint8_t curN_ = 0;
+  bool curOpen_ = false;
+  bool curFirst_ = false;
+  Faults* curFaults_ = 0;
   uint32_t clockHz_;
   uint32_t timeoutUs_;
   uint32_t clearClockNs_ = 10000;

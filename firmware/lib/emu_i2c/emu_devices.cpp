@@ -173,7 +173,8 @@ void EmuVl53l0x::writeReg(uint8_t r, uint8_t v) {
       b[r] = 0x00;
       return;
     }
-    uint64_t dur = (uint64_t)measureUs_ * 1000u;
+    uint64_t dur = (uint64_t)budgetUs() * 1000u;
+    ++starts_;
     if (v & 0x06) {  // back-to-back (0x02) or timed (0x04) continuous ranging
       op_ = Op::Continuous;
       continuous_ = true;
@@ -194,7 +195,10 @@ void EmuVl53l0x::writeReg(uint8_t r, uint8_t v) {
     return;
   }
   if (idx == 0 && r == 0x0B) {  // SYSTEM_INTERRUPT_CLEAR
-    if (v & 0x01) b[0x13] = 0x00;
+    if (v & 0x01) {
+      if (b[0x13]) ++clears_;
+      b[0x13] = 0x00;
+    }
     return;
   }
   if (idx == 1 && r == 0x91 && v == stopVar_) ++stopVarWrites_;
@@ -244,9 +248,45 @@ void EmuVl53l0x::tick(uint64_t nowNs) {
   Op was = op_;
   complete();
   if (was == Op::Continuous) {
-    doneAtNs_ += (uint64_t)measureUs_ * 1000u;
-    if (doneAtNs_ <= nowNs) doneAtNs_ = nowNs + (uint64_t)measureUs_ * 1000u;
+    const uint64_t period = (uint64_t)budgetUs() * 1000u;
+    doneAtNs_ += period;
+    if (doneAtNs_ <= nowNs) doneAtNs_ = nowNs + period;
   }
+}
+
+namespace {
+// One macro period in ns for a VCSEL period register value ((v + 1) * 2 PCLKs).
+uint32_t macroPeriodNs(uint8_t vcselReg) {
+  const uint32_t pclks = ((uint32_t)vcselReg + 1u) * 2u;
+  return (2304u * pclks * 1655u + 500u) / 1000u;
+}
+// Step timeout registers hold (LSB << MSB) + 1 macro periods.
+uint32_t timeoutMclks(const uint8_t* hiLo) {
+  return ((uint32_t)hiLo[1] << (hiLo[0] & 0x1Fu)) + 1u;
+}
+uint32_t mclksUs(uint32_t mclks, uint8_t vcselReg) {
+  return (uint32_t)(((uint64_t)mclks * macroPeriodNs(vcselReg) + 500u) / 1000u);
+}
+}  // namespace
+
+uint32_t EmuVl53l0x::budgetUs() const {
+  const uint8_t* p0 = pages_[0];
+  const uint8_t seq = p0[0x01];
+  if (measureFixed_ || !(seq & 0x80) || (p0[0x71] == 0 && p0[0x72] == 0)) return measureUs_;
+  // Overheads of ST's API (us): start, end, MSRC, TCC, DSS, pre-range, final range.
+  uint32_t us = 1910u + 960u;
+  const uint32_t msrc = mclksUs((uint32_t)p0[0x46] + 1u, p0[0x50]);
+  const uint32_t preMclks = timeoutMclks(&p0[0x51]);
+  uint32_t finalMclks = timeoutMclks(&p0[0x71]);
+  if (seq & 0x10) us += msrc + 590u;
+  if (seq & 0x08) us += 2u * (msrc + 690u);
+  else if (seq & 0x04) us += msrc + 660u;
+  if (seq & 0x40) {
+    us += mclksUs(preMclks, p0[0x50]) + 660u;
+    finalMclks = finalMclks > preMclks ? finalMclks - preMclks : 0;
+  }
+  us += mclksUs(finalMclks, p0[0x70]) + 550u;
+  return us;
 }
 
 // ---- MPU9250 -----------------------------------------------------------------------------
@@ -367,10 +407,18 @@ uint16_t EmuPca9685::offCount(uint8_t ch) const {
 }
 
 bool EmuPca9685::writeReg(uint8_t reg, uint8_t value) {
+  ++regWrites_[reg];
   if (reg == 0x00) {
-    bool wasAsleep = (regs_[0x00] & 0x10) != 0;
+    const uint8_t old = regs_[0x00];
+    const bool wasAsleep = (old & 0x10) != 0;
+    uint8_t restart = (uint8_t)(old & 0x80);
+    if (value & 0x80) {  // writing 1 clears RESTART (and restarts the PWM)
+      if (restart && nowNs_ < oscReadyNs_) ++earlyRestarts_;
+      restart = 0;
+    }
+    if (!wasAsleep && (value & 0x10)) restart = 0x80;  // the PWM was running
     if (wasAsleep && !(value & 0x10)) oscReadyNs_ = nowNs_ + 500000u;  // 500 us start-up
-    regs_[0x00] = (uint8_t)(value & ~0x80);  // writing RESTART=1 clears it
+    regs_[0x00] = (uint8_t)((value & 0x7F) | restart);
     return true;
   }
   if (reg == 0xFE) {
@@ -381,18 +429,47 @@ bool EmuPca9685::writeReg(uint8_t reg, uint8_t value) {
   if ((reg >= 0x06 && reg <= 0x45) || (reg >= 0xFA && reg <= 0xFD)) {
     if (!(regs_[0x00] & 0x10) && nowNs_ < oscReadyNs_) ++earlyWrites_;
   }
-  regs_[reg] = value;
+  if (reg >= 0xFA && reg <= 0xFD) {  // ALL_LED_ON/OFF: every channel's register
+    for (uint8_t ch = 0; ch < 16; ++ch) regs_[0x06 + 4 * ch + (reg - 0xFA)] = value;
+    return true;
+  }
+  if (reg < 0x46 || reg == 0xFF) regs_[reg] = value;  // 0x46..0xF9 reserved
   return true;
 }
 
-uint8_t EmuPca9685::readReg(uint8_t reg) { return regs_[reg]; }
-
-uint8_t EmuPca9685::nextAfterWrite(uint8_t reg) {
-  return (regs_[0x00] & 0x20) ? (uint8_t)(reg + 1) : reg;  // AI bit
+uint8_t EmuPca9685::readReg(uint8_t reg) {
+  if (reg >= 0xFA && reg <= 0xFD) return 0;  // ALL_LED registers read as 0
+  return regs_[reg];
 }
 
-uint8_t EmuPca9685::nextAfterRead(uint8_t reg) {
-  return (regs_[0x00] & 0x20) ? (uint8_t)(reg + 1) : reg;
+namespace {
+uint8_t pcaNext(uint8_t mode1, uint8_t reg) {
+  if (!(mode1 & 0x20)) return reg;                 // AI off: the pointer stays
+  if (reg == 0x45 || reg == 0xFF) return 0x00;     // wraps to MODE1
+  return (uint8_t)(reg + 1);
+}
+}  // namespace
+
+uint8_t EmuPca9685::nextAfterWrite(uint8_t reg) { return pcaNext(regs_[0x00], reg); }
+
+uint8_t EmuPca9685::nextAfterRead(uint8_t reg) { return pcaNext(regs_[0x00], reg); }
+
+void EmuPca9685::commitLog() {
+  if (!log_) return;
+  for (uint8_t ch = 0; ch < 16; ++ch) {
+    const uint16_t on = onCount(ch), off = offCount(ch);
+    if (on != loggedOn_[ch] || off != loggedOff_[ch]) {
+      log_->pcaChanged(nowNs_, 'L', ch, on, off);
+      loggedOn_[ch] = on;
+      loggedOff_[ch] = off;
+    }
+  }
+  if (regs_[0x00] != loggedMode1_) log_->pcaChanged(nowNs_, 'M', 0, regs_[0x00], 0);
+  if (regs_[0x01] != loggedMode2_) log_->pcaChanged(nowNs_, '2', 0, regs_[0x01], 0);
+  if (regs_[0xFE] != loggedPrescale_) log_->pcaChanged(nowNs_, 'P', 0, regs_[0xFE], 0);
+  loggedMode1_ = regs_[0x00];
+  loggedMode2_ = regs_[0x01];
+  loggedPrescale_ = regs_[0xFE];
 }
 
 }  // namespace emu

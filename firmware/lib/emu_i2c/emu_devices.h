@@ -82,13 +82,18 @@ class EmuAs5600 : public RegisterDevice {
 // Register pages selected by 0xFF (0, 1, 6, 7 are used by ST's init). Models: model id,
 // stop variable, the NVM SPAD info handshake, reference SPAD map, SYSRANGE_START (VHV /
 // phase calibration, single and back-to-back ranging), interrupt status and clear,
-// range results. Measurements complete after a modelled duration.
+// range results. Calibrations complete after calibrationUs; a range takes the timing
+// budget the registers program (sequence steps, VCSEL periods and step timeouts, decoded
+// as ST's API does), or measurementUs when set or when the registers set no budget.
 class EmuVl53l0x : public Device {
  public:
   EmuVl53l0x() : Device(0x29) { powerOnReset(); }
   void setDistanceMm(uint16_t mm) { distance_ = mm; }
   void setSpadInfo(uint8_t info) { spadInfo_ = info; }
-  void setMeasurementUs(uint32_t us) { measureUs_ = us; }
+  void setMeasurementUs(uint32_t us) {
+    measureUs_ = us;
+    measureFixed_ = true;
+  }
   void setCalibrationUs(uint32_t us) { calUs_ = us; }
   void setSpadReadyDelayUs(uint32_t us) { spadDelayUs_ = us; }
   void setCalibrationHangs(bool h) { calHangs_ = h; }  // never completes (timeout path)
@@ -100,6 +105,11 @@ class EmuVl53l0x : public Device {
   uint32_t measurements() const { return measurements_; }
   uint32_t stopVarWrites() const { return stopVarWrites_; }
   uint8_t stopVariable() const { return stopVar_; }
+  uint32_t starts() const { return starts_; }    // SYSRANGE_START that started something
+  uint32_t clears() const { return clears_; }    // interrupt clears of a pending result
+  // 0 idle, 1 single shot or calibration, 2 continuous
+  uint8_t mode() const { return continuous_ ? 2 : op_ == Op::None ? 0 : 1; }
+  uint32_t budgetUs() const;  // the duration of one range now
 
   void powerOnReset() override;
   void onStart(bool read, uint64_t nowNs) override;
@@ -126,6 +136,9 @@ class EmuVl53l0x : public Device {
   uint8_t spadInfo_ = 0x85;  // 5 SPADs, aperture
   uint8_t stopVar_ = 0x3C;
   uint32_t measureUs_ = 30000;
+  bool measureFixed_ = false;
+  uint32_t starts_ = 0;
+  uint32_t clears_ = 0;
   uint32_t calUs_ = 2000;
   uint32_t spadDelayUs_ = 300;
   bool calHangs_ = false;
@@ -170,13 +183,40 @@ class EmuMpu9250 : public RegisterDevice {
 // (PRE_SCALE + 1) * 4096 oscillator clocks, and the pins take new LEDn_ON/OFF values only
 // at the start of the next period (the datasheet updates the outputs at the end of the
 // LOW cycle), so a write shows at the pin up to one period (~20 ms at 50 Hz) later.
-// Register writes count from their transaction's START.
+// Register writes count from their transaction's START. Datasheet register rules: MODE1
+// RESTART is set when the chip is put to SLEEP while the PWM runs and cleared by writing
+// 1; PRE_SCALE is taken only in SLEEP; ALL_LED_ON/OFF write every channel and read as 0;
+// auto-increment wraps from LED15_OFF_H (0x45) and from 0xFF to MODE1; reserved
+// registers 0x46..0xF9 ignore writes.
 class EmuPca9685 : public RegisterDevice {
  public:
   static const uint32_t kNominalOscHz = 25000000u;  // internal oscillator (datasheet)
-  explicit EmuPca9685(uint8_t address = 0x40) : RegisterDevice(address) { powerOnReset(); }
+  // Register history as the firmware wrote it: what changed at each STOP (and at a
+  // reset), kinds 'L' channel (a = ON, b = OFF count incl. bit 12), 'M' MODE1, '2' MODE2,
+  // 'P' PRE_SCALE (a = value), 'R' reset (registers back at power-on values).
+  struct ChangeLog {
+    virtual ~ChangeLog() {}
+    virtual void pcaChanged(uint64_t nowNs, char kind, uint8_t ch, uint16_t a, uint16_t b) = 0;
+  };
+
+  explicit EmuPca9685(uint8_t address = 0x40) : RegisterDevice(address) {
+    powerOnReset();
+    for (uint8_t ch = 0; ch < 16; ++ch) {
+      loggedOn_[ch] = onCount(ch);
+      loggedOff_[ch] = offCount(ch);
+    }
+    loggedMode1_ = regs_[0x00];
+    loggedMode2_ = regs_[0x01];
+    loggedPrescale_ = regs_[0xFE];
+  }
   // The chip lost power / saw a reset: registers back at power-on values.
-  void simulateReset() { powerOnReset(); }
+  void simulateReset() {
+    powerOnReset();
+    ++resets_;
+    if (log_) log_->pcaChanged(nowNs_, 'R', 0, 0, 0);
+    commitLog();
+  }
+  void setChangeLog(ChangeLog* log) { log_ = log; }
   uint8_t mode1() const { return regs_[0x00]; }
   uint8_t mode2() const { return regs_[0x01]; }
   uint8_t prescale() const { return regs_[0xFE]; }
@@ -185,6 +225,10 @@ class EmuPca9685 : public RegisterDevice {
   // Channel writes while the oscillator was still starting (< 500 us after wake).
   uint32_t earlyWrites() const { return earlyWrites_; }
   uint32_t prescaleWritesIgnored() const { return prescaleIgnored_; }
+  // RESTART written while the oscillator was still starting (< 500 us after wake).
+  uint32_t earlyRestarts() const { return earlyRestarts_; }
+  uint32_t regWrites(uint8_t reg) const { return regWrites_[reg]; }
+  uint32_t resets() const { return resets_; }
 
   // The output pins (call the bus's tickDevices() / idle() first to bring them up to date).
   void setOscillatorHz(uint32_t hz) { oscHz_ = hz; }
@@ -196,7 +240,11 @@ class EmuPca9685 : public RegisterDevice {
 
   void powerOnReset() override;
   void onStart(bool read, uint64_t nowNs) override;
-  void tick(uint64_t nowNs) override { advance(nowNs); }
+  void onStop() override { commitLog(); }
+  void tick(uint64_t nowNs) override {
+    advance(nowNs);
+    nowNs_ = nowNs;
+  }
 
  protected:
   bool writeReg(uint8_t reg, uint8_t value) override;
@@ -206,18 +254,26 @@ class EmuPca9685 : public RegisterDevice {
 
  private:
   void advance(uint64_t nowNs);  // latch the registers at every period start up to nowNs
+  void commitLog();              // report register changes since the last commit
 
   uint8_t regs_[256];
   uint64_t nowNs_ = 0;
   uint64_t oscReadyNs_ = 0;
   uint32_t earlyWrites_ = 0;
   uint32_t prescaleIgnored_ = 0;
+  uint32_t earlyRestarts_ = 0;
+  uint32_t resets_ = 0;
+  uint32_t regWrites_[256] = {};
   uint32_t oscHz_ = kNominalOscHz;
   bool running_ = false;
   uint64_t nextPeriodNs_ = 0;
   uint16_t shownOn_[16];
   uint16_t shownOff_[16];
   uint64_t changedNs_[16];
+  ChangeLog* log_ = 0;
+  uint16_t loggedOn_[16];
+  uint16_t loggedOff_[16];
+  uint8_t loggedMode1_ = 0, loggedMode2_ = 0, loggedPrescale_ = 0;
 };
 
 }  // namespace emu

@@ -14,6 +14,8 @@ class VirtualClock : public cc::Clock {
   uint64_t nanos() const { return ns_; }
   void advanceNs(uint64_t ns) { ns_ += ns; }
   void advanceUs(uint32_t us) { ns_ += (uint64_t)us * 1000u; }
+  // Follow an outside time base (the simavr harness: the AVR's cycle counter).
+  void setNs(uint64_t ns) { ns_ = ns; }
 
  private:
   uint64_t ns_;

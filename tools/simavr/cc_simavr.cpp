@@ -64,7 +64,9 @@
  *   scl=low|ok|stretch:US  SCL held low by a slave / released / every byte stretched by US
  *   wdreset          reset the core as the watchdog does (MCUSR = WDRF), then --boot's hand-over
  */
+#ifndef _GNU_SOURCE
 #define _GNU_SOURCE
+#endif
 #include <ctype.h>
 #include <errno.h>
 #include <fcntl.h>
@@ -76,6 +78,7 @@
 #include <time.h>
 #include <unistd.h>
 
+extern "C" {
 #include <sim_avr.h>
 #include <sim_elf.h>
 #include <sim_io.h>
@@ -84,6 +87,12 @@
 #include <avr_spi.h>
 #include <avr_twi.h>
 #include <avr_uart.h>
+}
+
+#include "emu_bus.h"
+#include "emu_devices.h"
+#include "emu_esc.h"
+#include "virtual_clock.h"
 
 /* ------------------------------------------------------------------ utilities */
 
@@ -141,10 +150,12 @@ static avr_irq_t* g_uart_in;
 
 /* ------------------------------------------------------------------ I2C slave models */
 
-/* Optional devices (--i2c pca9685,tca9548a,as5600,mpu9250), attached to simavr's TWI:
-   every master message (TWI_IRQ_OUTPUT: START+SLA, WRITE byte, READ request, STOP)
-   is answered synchronously on TWI_IRQ_INPUT (ACK bit / read data), as the TWI expects.
-   Addresses nobody claims are NACKed as before. */
+/* Optional devices (--i2c pca9685,tca9548a,as5600,mpu9250,vl53l0x): the project's one
+   model of each chip (firmware/lib/emu_i2c), on an emu::EmuBus driven byte by byte from
+   simavr's TWI irqs: every master message (TWI_IRQ_OUTPUT: START+SLA, WRITE byte, READ
+   request, STOP) becomes byteStart / byteWrite / byteRead / byteStop and is answered
+   synchronously on TWI_IRQ_INPUT (ACK bit / read data), as the TWI expects. The models'
+   VirtualClock follows the AVR's cycle counter. Addresses nobody claims are NACKed. */
 
 #define LOG_MAX 4096
 
@@ -158,323 +169,56 @@ typedef struct {
 static i2c_log_t g_i2c_log[LOG_MAX];
 static uint32_t g_i2c_log_len, g_i2c_log_dropped;
 
-static void i2c_log(uint8_t kind, uint8_t ch, uint16_t a, uint16_t b) {
-  if (g_i2c_log_len >= LOG_MAX) {
-    ++g_i2c_log_dropped;
-    return;
-  }
-  i2c_log_t* e = &g_i2c_log[g_i2c_log_len++];
-  e->cycle = g_avr->cycle;
-  e->kind = kind;
-  e->ch = ch;
-  e->a = a;
-  e->b = b;
-}
+static emu::VirtualClock g_clock;
 
-typedef struct {
-  int on;           /* attached (--i2c) */
-  int present;      /* answers (an action can remove it) */
-  uint8_t addr;     /* 7 bit */
-  const char* name;
-  /* per transaction */
-  int selected;     /* addressed in the current transaction */
-  int reading;
-  uint32_t nwrite;  /* data bytes written in this transaction */
-  uint8_t ptr, ptr_start;
-  /* stats */
-  uint64_t transactions, wbytes, rbytes;
-} i2c_dev_t;
+/* The models' time: the AVR's, before every call into a model. */
+static void sync_clock(void) { g_clock.setNs(g_avr->cycle * 1000000000ull / g_freq); }
 
-/* --- PCA9685 (0x40) */
-#define PCA_MODE1 0x00
-#define PCA_MODE2 0x01
-#define PCA_LED0 0x06
-#define PCA_ALL_LED 0xFA
-#define PCA_PRESCALE 0xFE
-#define M1_RESTART 0x80
-#define M1_AI 0x20
-#define M1_SLEEP 0x10
-typedef struct {
-  i2c_dev_t d;
-  uint8_t reg[256];
-  uint16_t shown_on[16], shown_off[16]; /* last logged channel values */
-  uint8_t shown_mode1, shown_mode2, shown_pre;
-  uint64_t wake_cycle;                   /* SLEEP 1 -> 0 */
-  uint64_t reg_writes[256];
-  uint64_t prescale_blocked;             /* PRESCALE written while awake (ignored) */
-  uint64_t restart_early;                /* RESTART before the oscillator's 500 us */
-  uint64_t resets;
-} pca_t;
-static pca_t g_pca;
-
-static void pca_power_on(void) {
-  memset(g_pca.reg, 0, sizeof g_pca.reg);
-  g_pca.reg[PCA_MODE1] = 0x11; /* SLEEP | ALLCALL */
-  g_pca.reg[PCA_MODE2] = 0x04; /* OUTDRV */
-  g_pca.reg[0x02] = 0xE2;      /* SUBADR1..3, ALLCALLADR */
-  g_pca.reg[0x03] = 0xE4;
-  g_pca.reg[0x04] = 0xE8;
-  g_pca.reg[0x05] = 0xE0;
-  for (int ch = 0; ch < 16; ++ch) g_pca.reg[PCA_LED0 + 4 * ch + 3] = 0x10; /* full off */
-  g_pca.reg[PCA_ALL_LED + 3] = 0x10;
-  g_pca.reg[PCA_PRESCALE] = 0x1E; /* 200 Hz at 25 MHz */
-}
-
-static uint16_t pca_on(int ch) {
-  return (uint16_t)(g_pca.reg[PCA_LED0 + 4 * ch] | (g_pca.reg[PCA_LED0 + 4 * ch + 1] & 0x1F) << 8);
-}
-static uint16_t pca_off(int ch) {
-  return (uint16_t)(g_pca.reg[PCA_LED0 + 4 * ch + 2] | (g_pca.reg[PCA_LED0 + 4 * ch + 3] & 0x1F) << 8);
-}
-
-/* outputs change at STOP (MODE2 OCH = 0): log what changed */
-static void pca_commit(void) {
-  for (int ch = 0; ch < 16; ++ch) {
-    uint16_t on = pca_on(ch), off = pca_off(ch);
-    if (on != g_pca.shown_on[ch] || off != g_pca.shown_off[ch]) {
-      i2c_log('L', (uint8_t)ch, on, off);
-      g_pca.shown_on[ch] = on;
-      g_pca.shown_off[ch] = off;
+/* The PCA9685 model's register history, with the AVR cycle of each change. */
+struct PcaLog : emu::EmuPca9685::ChangeLog {
+  void pcaChanged(uint64_t nowNs, char kind, uint8_t ch, uint16_t a, uint16_t b) override {
+    (void)nowNs; /* == the AVR's time: the clock was synced before the call */
+    if (g_i2c_log_len >= LOG_MAX) {
+      ++g_i2c_log_dropped;
+      return;
     }
+    i2c_log_t* e = &g_i2c_log[g_i2c_log_len++];
+    e->cycle = g_avr->cycle;
+    e->kind = (uint8_t)kind;
+    e->ch = ch;
+    e->a = a;
+    e->b = b;
   }
-  if (g_pca.reg[PCA_MODE1] != g_pca.shown_mode1) {
-    g_pca.shown_mode1 = g_pca.reg[PCA_MODE1];
-    i2c_log('M', 0, g_pca.shown_mode1, 0);
-  }
-  if (g_pca.reg[PCA_MODE2] != g_pca.shown_mode2) {
-    g_pca.shown_mode2 = g_pca.reg[PCA_MODE2];
-    i2c_log('2', 0, g_pca.shown_mode2, 0);
-  }
-  if (g_pca.reg[PCA_PRESCALE] != g_pca.shown_pre) {
-    g_pca.shown_pre = g_pca.reg[PCA_PRESCALE];
-    i2c_log('P', 0, g_pca.shown_pre, 0);
-  }
-}
+};
 
-static void pca_reset(void) { /* power cycle / software reset: registers to power-on */
-  pca_power_on();
-  ++g_pca.resets;
-  i2c_log('R', 0, 0, 0);
-  pca_commit();
-}
-
-static uint8_t pca_next(uint8_t p) {
-  if (!(g_pca.reg[PCA_MODE1] & M1_AI)) return p;
-  if (p == 0x45 || p == 0xFF) return 0x00; /* LED15_OFF_H / PRESCALE..TestMode roll over */
-  return (uint8_t)(p + 1);
-}
-
-static void pca_write(uint8_t r, uint8_t v) {
-  ++g_pca.reg_writes[r];
-  if (r == PCA_MODE1) {
-    uint8_t old = g_pca.reg[PCA_MODE1];
-    uint8_t nv = (uint8_t)(v & 0x7F);
-    uint8_t restart = old & M1_RESTART;
-    if (v & M1_RESTART) { /* writing 1 clears RESTART (restarts the PWM) */
-      if (restart && g_avr->cycle - g_pca.wake_cycle < g_freq / 2000u) ++g_pca.restart_early;
-      restart = 0;
-    }
-    if (!(old & M1_SLEEP) && (nv & M1_SLEEP)) restart = M1_RESTART; /* PWM was running */
-    if ((old & M1_SLEEP) && !(nv & M1_SLEEP)) g_pca.wake_cycle = g_avr->cycle;
-    g_pca.reg[PCA_MODE1] = (uint8_t)(nv | restart);
-  } else if (r == PCA_PRESCALE) {
-    if (g_pca.reg[PCA_MODE1] & M1_SLEEP) g_pca.reg[r] = v;
-    else ++g_pca.prescale_blocked;
-  } else if (r >= PCA_ALL_LED && r <= PCA_ALL_LED + 3) {
-    for (int ch = 0; ch < 16; ++ch) g_pca.reg[PCA_LED0 + 4 * ch + (r - PCA_ALL_LED)] = v;
-  } else if (r < 0x46 || r == 0xFF) {
-    g_pca.reg[r] = v;
-  }
-}
-
-static uint8_t pca_read(uint8_t r) {
-  if (r >= PCA_ALL_LED && r <= PCA_ALL_LED + 3) return 0; /* write-only, read back as 0 */
-  return g_pca.reg[r];
-}
-
-/* --- TCA9548A (0x70): control register = channel mask, active after STOP */
-typedef struct {
-  i2c_dev_t d;
-  uint8_t ctrl, pending;
-  int have_pending;
-  uint64_t selects;
-} mux_t;
-static mux_t g_mux;
-
-/* --- AS5600 (0x36) behind mux channels 1..3 */
 #define N_ENC 3
-typedef struct {
-  i2c_dev_t d;
-  uint8_t reg[256];
-  uint16_t raw;
-  uint8_t status;
-} enc_t;
-static enc_t g_enc[N_ENC];
-static int g_enc_on;
+static emu::EmuBus g_bus(g_clock);
+static emu::EmuPca9685 g_pca;
+static emu::EmuTca9548a g_mux;
+static emu::EmuAs5600 g_enc[N_ENC];
+static emu::EmuMpu9250 g_mpu;
+static emu::EmuVl53l0x g_tof;
+static PcaLog g_pca_log;
+static int g_pca_on, g_mux_on, g_enc_on, g_mpu_on, g_tof_on;
+static uint16_t g_tof_mm = 500;
+static int16_t g_imu_raw[6] = {0, 0, 16384, 0, 0, 0}; /* ax ay az gx gy gz, raw counts */
 
-static void enc_set(enc_t* e, uint16_t raw) {
-  e->raw = raw & 0x0FFF;
-  e->reg[0x0C] = (uint8_t)(e->raw >> 8); /* RAW ANGLE */
-  e->reg[0x0D] = (uint8_t)e->raw;
-  e->reg[0x0E] = (uint8_t)(e->raw >> 8); /* ANGLE (ZPOS = MPOS = MANG = 0: full range) */
-  e->reg[0x0F] = (uint8_t)e->raw;
-  e->reg[0x0B] = e->status;
+/* imu= gives raw counts: hand the model the physical values that read back as exactly
+   these counts at the full scales the firmware configured (GYRO_CONFIG, ACCEL_CONFIG). */
+static void imu_apply(void) {
+  const float alsb = (float)(16384 >> ((g_mpu.reg(0x1C) >> 3) & 3));
+  const float glsb = 131.0f / (float)(1 << ((g_mpu.reg(0x1B) >> 3) & 3));
+  g_mpu.setAccelG(g_imu_raw[0] / alsb, g_imu_raw[1] / alsb, g_imu_raw[2] / alsb);
+  g_mpu.setGyroDps(g_imu_raw[3] / glsb, g_imu_raw[4] / glsb, g_imu_raw[5] / glsb);
 }
 
-static void enc_init(enc_t* e, int i) {
-  memset(e, 0, sizeof *e);
-  e->d.addr = 0x36;
-  e->d.name = "as5600";
-  e->d.present = 1;
-  e->status = 0x20; /* MD: magnet detected, neither too weak nor too strong */
-  e->reg[0x1A] = 0x80; /* AGC mid-range */
-  e->reg[0x1B] = 0x08; /* MAGNITUDE 0x800 */
-  e->reg[0x1C] = 0x00;
-  enc_set(e, (uint16_t)(1000 + 1000 * i));
+/* An "off" action: the chip stops answering (loose connector), registers kept. */
+static void set_answering(emu::Device& d, int on) {
+  d.faults.addrNack = on ? 0 : emu::Faults::kForever;
 }
 
-/* RAW ANGLE, ANGLE, MAGNITUDE high bytes: reads starting there do not move the pointer on
-   (datasheet "automatic increment of the address pointer"), so a re-read needs no write */
-static int enc_sticky(uint8_t p) { return p == 0x0C || p == 0x0E || p == 0x1B; }
-
-/* --- MPU9250 (0x68) */
-typedef struct {
-  i2c_dev_t d;
-  uint8_t reg[128];
-  int16_t v[7]; /* ax ay az temp gx gy gz */
-} mpu_t;
-static mpu_t g_mpu;
-
-static void mpu_load_data(void) {
-  for (int k = 0; k < 7; ++k) {
-    g_mpu.reg[0x3B + 2 * k] = (uint8_t)((uint16_t)g_mpu.v[k] >> 8);
-    g_mpu.reg[0x3C + 2 * k] = (uint8_t)g_mpu.v[k];
-  }
-}
-
-static void mpu_power_on(void) {
-  memset(g_mpu.reg, 0, sizeof g_mpu.reg);
-  g_mpu.reg[0x6B] = 0x01; /* PWR_MGMT_1 (MPU-9250 reset value) */
-  g_mpu.reg[0x75] = 0x71; /* WHO_AM_I */
-  mpu_load_data();
-}
-
-static void mpu_write(uint8_t r, uint8_t v) {
-  if (r >= 0x80 || r == 0x75 || (r >= 0x3B && r <= 0x48)) return; /* read-only */
-  if (r == 0x6B && (v & 0x80)) { /* H_RESET */
-    mpu_power_on();
-    return;
-  }
-  g_mpu.reg[r] = v;
-}
-
-/* --- VL53L0X (0x29): enough of the register map for ST's init sequence and continuous
-   ranging. Register pages via 0xFF (0, 1, 6, 7); model ID 0xC0 = 0xEE; the SPAD NVM read
-   (page 7: 0x83 becomes non-zero, 0x92 = count | aperture), stop variable (page 1 0x91),
-   reference SPAD map 0xB0..0xB5 (all enabled); SYSRANGE_START single shot (calibrations,
-   2 ms) and back-to-back (a range every 33 ms); RESULT_INTERRUPT_STATUS 0x13 = 0x04 when a
-   result is ready, SYSTEM_INTERRUPT_CLEAR 0x0B; RESULT_RANGE_STATUS 0x14 = status 11
-   (valid) << 3; range in mm at 0x1E/0x1F. Written registers read back. */
-typedef struct {
-  i2c_dev_t d;
-  uint8_t page;
-  uint8_t reg[4][256];
-  int mode; /* 0 idle, 1 single shot, 2 back-to-back */
-  uint64_t ready_at;
-  int ready;
-  uint16_t mm;
-  uint64_t ranges, clears, starts;
-} tof_t;
-static tof_t g_tof;
-
-static int tof_page_index(uint8_t p) { return p == 1 ? 1 : p == 6 ? 2 : p == 7 ? 3 : 0; }
-
-static void tof_power_on(void) {
-  memset(g_tof.reg, 0, sizeof g_tof.reg);
-  g_tof.page = 0;
-  g_tof.mode = 0;
-  g_tof.ready = 0;
-  g_tof.reg[0][0xC0] = 0xEE; /* IDENTIFICATION_MODEL_ID */
-  g_tof.reg[0][0xC1] = 0xAA;
-  g_tof.reg[0][0xC2] = 0x10;
-  g_tof.reg[0][0x89] = 0x00; /* VHV_CONFIG_PAD_SCL_SDA__EXTSUP_HV: 1.8 V */
-  g_tof.reg[0][0x84] = 0x11; /* GPIO_HV_MUX_ACTIVE_HIGH */
-  g_tof.reg[0][0x60] = 0x00;
-  g_tof.reg[1][0x91] = 0x3C; /* stop variable */
-  g_tof.reg[3][0x92] = 0x86; /* 6 reference SPADs, aperture type */
-  for (int k = 0; k < 6; ++k) g_tof.reg[0][0xB0 + k] = 0xFF;
-}
-
-static uint64_t tof_period(void) { return g_freq * 33u / 1000u; }
-
-static void tof_update(void) {
-  if (g_tof.mode && !g_tof.ready && g_avr->cycle >= g_tof.ready_at) {
-    g_tof.ready = 1;
-    ++g_tof.ranges;
-    if (g_tof.mode == 1) {
-      g_tof.mode = 0;
-      g_tof.reg[0][0x00] &= (uint8_t)~0x01; /* SYSRANGE_START bit 0 clears when done */
-    }
-  }
-}
-
-static uint8_t tof_read(uint8_t r) {
-  if (r == 0xFF) return g_tof.page;
-  const int pi = tof_page_index(g_tof.page);
-  if (pi == 0) {
-    tof_update();
-    if (r == 0x13) return g_tof.ready ? 0x04 : 0x00; /* new sample ready */
-    if (r == 0x14) return (uint8_t)(11u << 3);         /* range status 11: valid */
-    if (r == 0x1E) return (uint8_t)(g_tof.mm >> 8);
-    if (r == 0x1F) return (uint8_t)g_tof.mm;
-  }
-  if (pi == 3 && r == 0x83 && g_tof.reg[3][0x83] == 0) return 0x10; /* NVM read done */
-  return g_tof.reg[pi][r];
-}
-
-static void tof_write(uint8_t r, uint8_t v) {
-  if (r == 0xFF) {
-    g_tof.page = v;
-    return;
-  }
-  const int pi = tof_page_index(g_tof.page);
-  if (pi == 0 && r == 0x00) { /* SYSRANGE_START */
-    tof_update();
-    if (v & 0x02) {
-      g_tof.mode = 2;
-      g_tof.ready = 0;
-      g_tof.ready_at = g_avr->cycle + tof_period();
-      ++g_tof.starts;
-    } else if ((v & 0x01) && g_tof.mode == 2) {
-      g_tof.mode = 0; /* writing 1 in back-to-back mode stops it */
-      v = 0;
-    } else if (v & 0x01) {
-      g_tof.mode = 1;
-      g_tof.ready = 0;
-      g_tof.ready_at = g_avr->cycle + g_freq / 500u; /* 2 ms calibration */
-      ++g_tof.starts;
-    }
-    g_tof.reg[0][0x00] = v;
-    return;
-  }
-  if (pi == 0 && r == 0x0B) { /* SYSTEM_INTERRUPT_CLEAR */
-    if (v & 0x01) {
-      tof_update();
-      if (g_tof.ready) ++g_tof.clears;
-      g_tof.ready = 0;
-      if (g_tof.mode == 2)
-        while (g_tof.ready_at <= g_avr->cycle) g_tof.ready_at += tof_period();
-    }
-    return;
-  }
-  if (pi == 0 && r >= 0xC0 && r <= 0xC2) return; /* identification: read-only */
-  g_tof.reg[pi][r] = v;
-}
-
-/* --- bus */
 static int g_i2c_models;       /* any model attached */
-static i2c_dev_t* g_i2c_cur[4]; /* devices selected in this transaction */
-static int g_i2c_ncur;
+static int g_i2c_selected;     /* the current address was ACKed */
 static avr_irq_t* g_twi_in;
 static uint64_t g_i2c_acked, g_i2c_nacked, g_i2c_rbytes, g_i2c_wbytes;
 
@@ -482,100 +226,18 @@ static void twi_reply(uint8_t msg, uint8_t addr, uint8_t data) {
   avr_raise_irq(g_twi_in, avr_twi_irq_msg(msg, addr, data));
 }
 
-static void dev_end(i2c_dev_t* d) { /* STOP or repeated START */
-  if (d == &g_pca.d) {
-    pca_commit();
-  } else if (d == &g_mux.d) {
-    if (g_mux.have_pending) {
-      g_mux.ctrl = g_mux.pending;
-      ++g_mux.selects;
-    }
-    g_mux.have_pending = 0;
-  } else if (d >= &g_enc[0].d && d <= &g_enc[N_ENC - 1].d) {
-    if (d->reading && enc_sticky(d->ptr_start)) d->ptr = d->ptr_start;
-  }
-  d->selected = 0;
+static int i2c_start(uint8_t sla) {
+  sync_clock();
+  if (g_mpu_on && (uint8_t)(sla >> 1) == g_mpu.address()) imu_apply();
+  g_i2c_selected = g_bus.byteStart((uint8_t)(sla >> 1), (sla & 1) != 0);
+  return g_i2c_selected;
 }
 
 static void i2c_end(void) {
-  for (int k = 0; k < g_i2c_ncur; ++k) dev_end(g_i2c_cur[k]);
-  g_i2c_ncur = 0;
+  sync_clock();
+  g_bus.byteStop();
+  g_i2c_selected = 0;
 }
-
-static void i2c_claim(i2c_dev_t* d, int read) {
-  if (g_i2c_ncur >= 4) return;
-  g_i2c_cur[g_i2c_ncur++] = d;
-  d->selected = 1;
-  d->reading = read;
-  d->nwrite = 0;
-  d->ptr_start = d->ptr;
-  ++d->transactions;
-}
-
-/* address phase: which devices acknowledge this SLA? */
-static int i2c_start(uint8_t sla) {
-  i2c_end();
-  const uint8_t a = (uint8_t)(sla >> 1);
-  const int rd = sla & 1;
-  if (g_pca.d.on && g_pca.d.present && a == g_pca.d.addr) i2c_claim(&g_pca.d, rd);
-  if (g_mux.d.on && g_mux.d.present && a == g_mux.d.addr) i2c_claim(&g_mux.d, rd);
-  if (g_mpu.d.on && g_mpu.d.present && a == g_mpu.d.addr) i2c_claim(&g_mpu.d, rd);
-  if (g_tof.d.on && g_tof.d.present && a == g_tof.d.addr) i2c_claim(&g_tof.d, rd);
-  if (g_enc_on && g_mux.d.on && g_mux.d.present)
-    for (int i = 0; i < N_ENC; ++i)
-      if ((g_mux.ctrl & (1u << (i + 1))) && g_enc[i].d.present && a == g_enc[i].d.addr)
-        i2c_claim(&g_enc[i].d, rd);
-  return g_i2c_ncur > 0;
-}
-
-static void dev_write(i2c_dev_t* d, uint8_t v) {
-  ++d->wbytes;
-  if (d == &g_mux.d) {
-    g_mux.pending = v;
-    g_mux.have_pending = 1;
-    return;
-  }
-  if (d->nwrite++ == 0) { /* first byte: register pointer */
-    d->ptr = v;
-    d->ptr_start = v;
-    return;
-  }
-  if (d == &g_pca.d) {
-    pca_write(d->ptr, v);
-    d->ptr = pca_next(d->ptr);
-  } else if (d == &g_mpu.d) {
-    mpu_write(d->ptr, v);
-    d->ptr = (uint8_t)((d->ptr + 1) & 0x7F);
-  } else if (d == &g_tof.d) {
-    tof_write(d->ptr, v);
-    d->ptr = (uint8_t)(d->ptr + 1);
-  } else { /* AS5600: configuration registers only (ZMCO/ZPOS/MPOS/MANG/CONF) */
-    enc_t* e = (enc_t*)d;
-    if (d->ptr >= 0x01 && d->ptr <= 0x08) e->reg[d->ptr] = v;
-    d->ptr = (uint8_t)(d->ptr + 1);
-  }
-}
-
-static uint8_t dev_read(i2c_dev_t* d) {
-  ++d->rbytes;
-  uint8_t v;
-  if (d == &g_mux.d) return g_mux.ctrl;
-  if (d == &g_pca.d) {
-    v = pca_read(d->ptr);
-    d->ptr = pca_next(d->ptr);
-  } else if (d == &g_mpu.d) {
-    v = g_mpu.reg[d->ptr & 0x7F];
-    d->ptr = (uint8_t)((d->ptr + 1) & 0x7F);
-  } else if (d == &g_tof.d) {
-    v = tof_read(d->ptr);
-    d->ptr = (uint8_t)(d->ptr + 1);
-  } else {
-    v = ((enc_t*)d)->reg[d->ptr];
-    d->ptr = (uint8_t)(d->ptr + 1);
-  }
-  return v;
-}
-
 /* ------------------------------------------------------------------ I2C master hook */
 
 static uint32_t g_twi_starts;
@@ -628,14 +290,14 @@ static void twi_out_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
     return;
   }
   if (msg & (TWI_COND_WRITE | TWI_COND_READ)) g_twi_after_sla = 0;
-  if (!g_i2c_ncur) return;
+  if (!g_i2c_selected) return;
+  sync_clock();
   if (msg & TWI_COND_WRITE) {
-    for (int k = 0; k < g_i2c_ncur; ++k) dev_write(g_i2c_cur[k], m.u.twi.data);
+    const bool ack = g_bus.byteWrite(m.u.twi.data);
     ++g_i2c_wbytes;
-    twi_reply(TWI_COND_ACK, m.u.twi.addr, 1);
+    if (ack) twi_reply(TWI_COND_ACK, m.u.twi.addr, 1);
   } else if (msg & TWI_COND_READ) {
-    uint8_t v = 0xFF; /* open drain: several selected slaves AND their bits */
-    for (int k = 0; k < g_i2c_ncur; ++k) v &= dev_read(g_i2c_cur[k]);
+    const uint8_t v = g_bus.byteRead(); /* open drain: the selected slaves' wired AND */
     ++g_i2c_rbytes;
     twi_reply(TWI_COND_READ, m.u.twi.addr, v);
   }
@@ -760,65 +422,61 @@ static void i2c_enable(const char* list) {
   char* s = strdup(list);
   for (char* tok = strtok(s, ","); tok; tok = strtok(0, ",")) {
     if (!strcmp(tok, "pca9685")) {
-      g_pca.d.on = 1;
+      g_pca_on = 1;
     } else if (!strcmp(tok, "tca9548a")) {
-      g_mux.d.on = 1;
+      g_mux_on = 1;
     } else if (!strcmp(tok, "as5600")) {
       g_enc_on = 1;
-      g_mux.d.on = 1; /* the encoders sit behind the mux */
+      g_mux_on = 1; /* the encoders sit behind the mux */
     } else if (!strcmp(tok, "mpu9250")) {
-      g_mpu.d.on = 1;
+      g_mpu_on = 1;
     } else if (!strcmp(tok, "vl53l0x")) {
-      g_tof.d.on = 1;
+      g_tof_on = 1;
     } else {
       die("--i2c: unknown device '%s' (pca9685, tca9548a, as5600, mpu9250, vl53l0x)", tok);
     }
   }
   free(s);
-  g_i2c_models = g_pca.d.on || g_mux.d.on || g_mpu.d.on || g_tof.d.on;
+  g_i2c_models = g_pca_on || g_mux_on || g_mpu_on || g_tof_on;
+  /* the crane's topology: PCA9685 on the Uno; on the Mega the MPU9250, the VL53L0X and
+     the TCA9548A upstream, the three AS5600 behind its channels 1..3 */
+  if (g_pca_on) g_bus.attach(g_pca);
+  if (g_mux_on) g_bus.attach(g_mux);
+  if (g_mpu_on) g_bus.attach(g_mpu);
+  if (g_tof_on) g_bus.attach(g_tof);
+  if (g_enc_on)
+    for (int i = 0; i < N_ENC; ++i) g_bus.attach(g_enc[i], g_mux, (uint8_t)(i + 1));
 }
 
 static void i2c_models_init(void) {
-  g_pca.d.addr = 0x40, g_pca.d.name = "pca9685", g_pca.d.present = 1;
-  g_mux.d.addr = 0x70, g_mux.d.name = "tca9548a", g_mux.d.present = 1;
-  g_mpu.d.addr = 0x68, g_mpu.d.name = "mpu9250", g_mpu.d.present = 1;
-  g_tof.d.addr = 0x29, g_tof.d.name = "vl53l0x", g_tof.d.present = 1;
-  g_tof.mm = 500;
-  tof_power_on();
-  pca_power_on();
-  for (int ch = 0; ch < 16; ++ch) {
-    g_pca.shown_on[ch] = pca_on(ch);
-    g_pca.shown_off[ch] = pca_off(ch);
-  }
-  g_pca.shown_mode1 = g_pca.reg[PCA_MODE1];
-  g_pca.shown_mode2 = g_pca.reg[PCA_MODE2];
-  g_pca.shown_pre = g_pca.reg[PCA_PRESCALE];
-  for (int i = 0; i < N_ENC; ++i) enc_init(&g_enc[i], i);
-  g_mpu.v[0] = 0, g_mpu.v[1] = 0, g_mpu.v[2] = 16384; /* 1 g on z at +-2 g */
-  g_mpu.v[3] = 0;
-  g_mpu.v[4] = 0, g_mpu.v[5] = 0, g_mpu.v[6] = 0;
-  mpu_power_on();
+  g_pca.setChangeLog(&g_pca_log);
+  g_tof.setDistanceMm(g_tof_mm);
+  g_tof.setSpadInfo(0x86); /* 6 aperture reference SPADs */
+  for (int i = 0; i < N_ENC; ++i) g_enc[i].setRaw((uint16_t)(1000 + 1000 * i));
+  for (int i = 0; i < N_ENC; ++i) g_enc[i].setMagnitude(0x800);
+  imu_apply();
 }
 
 /* --at actions for the models; returns 0 if KEY is not an I2C one */
 static int i2c_action(const char* key, size_t klen, const char* v) {
+  sync_clock();
   if (klen == 4 && !strncmp(key, "enc", 3) && key[3] >= '1' && key[3] <= '3') {
-    enc_t* e = &g_enc[key[3] - '1'];
-    if (!strcmp(v, "off")) e->d.present = 0;
-    else if (!strcmp(v, "on")) e->d.present = 1;
-    else enc_set(e, (uint16_t)parse_num(v, "enc raw angle"));
+    emu::EmuAs5600& e = g_enc[key[3] - '1'];
+    if (!strcmp(v, "off")) set_answering(e, 0);
+    else if (!strcmp(v, "on")) set_answering(e, 1);
+    else e.setRaw((uint16_t)parse_num(v, "enc raw angle"));
     return 1;
   }
   if (klen == 4 && !strncmp(key, "mag", 3) && key[3] >= '1' && key[3] <= '3') {
-    enc_t* e = &g_enc[key[3] - '1'];
-    e->status = (uint8_t)parse_num(v, "AS5600 STATUS");
-    e->reg[0x0B] = e->status;
+    g_enc[key[3] - '1'].setStatus((uint8_t)parse_num(v, "AS5600 STATUS"));
     return 1;
   }
   if (klen == 3 && !strncmp(key, "pca", 3)) {
-    if (!strcmp(v, "reset")) pca_reset();
-    else if (!strcmp(v, "off")) g_pca.d.present = 0;
-    else if (!strcmp(v, "on")) g_pca.d.present = 1;
+    if (!strcmp(v, "reset")) {
+      g_pca.tick(g_clock.nanos());
+      g_pca.simulateReset();
+    } else if (!strcmp(v, "off")) set_answering(g_pca, 0);
+    else if (!strcmp(v, "on")) set_answering(g_pca, 1);
     else die("pca=reset|off|on, not '%s'", v);
     return 1;
   }
@@ -827,33 +485,31 @@ static int i2c_action(const char* key, size_t klen, const char* v) {
     return 1;
   }
   if (klen == 3 && !strncmp(key, "tof", 3)) {
-    if (!strcmp(v, "off")) g_tof.d.present = 0;
-    else if (!strcmp(v, "on")) g_tof.d.present = 1;
-    else g_tof.mm = (uint16_t)parse_num(v, "tof mm");
+    if (!strcmp(v, "off")) set_answering(g_tof, 0);
+    else if (!strcmp(v, "on")) set_answering(g_tof, 1);
+    else g_tof.setDistanceMm(g_tof_mm = (uint16_t)parse_num(v, "tof mm"));
     return 1;
   }
   if (klen == 3 && !strncmp(key, "imu", 3)) {
-    if (!strcmp(v, "off")) g_mpu.d.present = 0;
-    else if (!strcmp(v, "on")) g_mpu.d.present = 1;
+    if (!strcmp(v, "off")) set_answering(g_mpu, 0);
+    else if (!strcmp(v, "on")) set_answering(g_mpu, 1);
     else {
       int16_t x[6];
       if (sscanf(v, "%hd,%hd,%hd,%hd,%hd,%hd", &x[0], &x[1], &x[2], &x[3], &x[4], &x[5]) != 6)
         die("imu=AX,AY,AZ,GX,GY,GZ (raw counts), not '%s'", v);
-      g_mpu.v[0] = x[0], g_mpu.v[1] = x[1], g_mpu.v[2] = x[2];
-      g_mpu.v[4] = x[3], g_mpu.v[5] = x[4], g_mpu.v[6] = x[5];
-      mpu_load_data();
+      memcpy(g_imu_raw, x, sizeof x);
+      imu_apply();
     }
     return 1;
   }
   return 0;
 }
 
-static void report_dev(FILE* f, const i2c_dev_t* d, const char* sep) {
-  fprintf(f, "\"on\": %s, \"present\": %s, \"transactions\": %llu, \"wbytes\": %llu,"
-             " \"rbytes\": %llu%s",
-          d->on ? "true" : "false", d->present ? "true" : "false",
-          (unsigned long long)d->transactions, (unsigned long long)d->wbytes,
-          (unsigned long long)d->rbytes, sep);
+static void report_dev(FILE* f, const emu::Device& d, int on, const char* sep) {
+  fprintf(f, "\"on\": %s, \"present\": %s, \"transactions\": %u, \"wbytes\": %u,"
+             " \"rbytes\": %u%s",
+          on ? "true" : "false", d.faults.addrNack ? "false" : "true", d.transactions(),
+          d.bytesWritten(), d.bytesRead(), sep);
 }
 
 static void report_i2c_models(FILE* f) {
@@ -862,44 +518,42 @@ static void report_i2c_models(FILE* f) {
           (unsigned long long)g_i2c_acked, (unsigned long long)g_i2c_nacked,
           (unsigned long long)g_i2c_wbytes, (unsigned long long)g_i2c_rbytes);
   fprintf(f, "    \"pca9685\": {");
-  report_dev(f, &g_pca.d, ", ");
-  fprintf(f, "\"mode1\": %u, \"mode2\": %u, \"prescale\": %u, \"resets\": %llu,"
-             " \"prescale_blocked\": %llu, \"restart_early\": %llu, \"led_on\": [",
-          g_pca.reg[PCA_MODE1], g_pca.reg[PCA_MODE2], g_pca.reg[PCA_PRESCALE],
-          (unsigned long long)g_pca.resets, (unsigned long long)g_pca.prescale_blocked,
-          (unsigned long long)g_pca.restart_early);
-  for (int ch = 0; ch < 16; ++ch) fprintf(f, "%s%u", ch ? ", " : "", pca_on(ch));
+  report_dev(f, g_pca, g_pca_on, ", ");
+  fprintf(f, "\"mode1\": %u, \"mode2\": %u, \"prescale\": %u, \"resets\": %u,"
+             " \"prescale_blocked\": %u, \"restart_early\": %u, \"led_on\": [",
+          g_pca.mode1(), g_pca.mode2(), g_pca.prescale(), g_pca.resets(),
+          g_pca.prescaleWritesIgnored(), g_pca.earlyRestarts());
+  for (uint8_t ch = 0; ch < 16; ++ch) fprintf(f, "%s%u", ch ? ", " : "", g_pca.onCount(ch));
   fprintf(f, "], \"led_off\": [");
-  for (int ch = 0; ch < 16; ++ch) fprintf(f, "%s%u", ch ? ", " : "", pca_off(ch));
+  for (uint8_t ch = 0; ch < 16; ++ch) fprintf(f, "%s%u", ch ? ", " : "", g_pca.offCount(ch));
   fprintf(f, "], \"reg_writes\": {");
   int first = 1;
   for (int r = 0; r < 256; ++r)
-    if (g_pca.reg_writes[r]) {
-      fprintf(f, "%s\"0x%02X\": %llu", first ? "" : ", ", r, (unsigned long long)g_pca.reg_writes[r]);
+    if (g_pca.regWrites((uint8_t)r)) {
+      fprintf(f, "%s\"0x%02X\": %u", first ? "" : ", ", r, g_pca.regWrites((uint8_t)r));
       first = 0;
     }
   fprintf(f, "}},\n    \"tca9548a\": {");
-  report_dev(f, &g_mux.d, ", ");
-  fprintf(f, "\"ctrl\": %u, \"selects\": %llu},\n    \"as5600\": [", g_mux.ctrl,
-          (unsigned long long)g_mux.selects);
+  report_dev(f, g_mux, g_mux_on, ", ");
+  fprintf(f, "\"ctrl\": %u, \"selects\": %u},\n    \"as5600\": [", g_mux.mask(), g_mux.maskWrites());
   for (int i = 0; i < N_ENC; ++i) {
     fprintf(f, "%s{\"channel\": %d, ", i ? ", " : "", i + 1);
-    g_enc[i].d.on = g_enc_on;
-    report_dev(f, &g_enc[i].d, ", ");
-    fprintf(f, "\"raw\": %u}", g_enc[i].raw);
+    report_dev(f, g_enc[i], g_enc_on, ", ");
+    fprintf(f, "\"raw\": %u}", g_enc[i].raw());
   }
   fprintf(f, "],\n    \"mpu9250\": {");
-  report_dev(f, &g_mpu.d, ", ");
-  fprintf(f, "\"pwr_mgmt_1\": %u, \"config\": [%u, %u, %u, %u, %u]},\n", g_mpu.reg[0x6B],
-          g_mpu.reg[0x19], g_mpu.reg[0x1A], g_mpu.reg[0x1B], g_mpu.reg[0x1C], g_mpu.reg[0x1D]);
+  report_dev(f, g_mpu, g_mpu_on, ", ");
+  fprintf(f, "\"pwr_mgmt_1\": %u, \"config\": [%u, %u, %u, %u, %u]},\n", g_mpu.reg(0x6B),
+          g_mpu.reg(0x19), g_mpu.reg(0x1A), g_mpu.reg(0x1B), g_mpu.reg(0x1C), g_mpu.reg(0x1D));
   fprintf(f, "    \"vl53l0x\": {");
-  report_dev(f, &g_tof.d, ", ");
-  fprintf(f, "\"mode\": %d, \"mm\": %u, \"starts\": %llu, \"ranges\": %llu, \"clears\": %llu,"
-             " \"final_timeout\": %u, \"sequence\": %u, \"spad_map\": [%u, %u, %u, %u, %u, %u]},\n",
-          g_tof.mode, g_tof.mm, (unsigned long long)g_tof.starts, (unsigned long long)g_tof.ranges,
-          (unsigned long long)g_tof.clears, (unsigned)(g_tof.reg[0][0x71] << 8 | g_tof.reg[0][0x72]),
-          g_tof.reg[0][0x01], g_tof.reg[0][0xB0], g_tof.reg[0][0xB1], g_tof.reg[0][0xB2],
-          g_tof.reg[0][0xB3], g_tof.reg[0][0xB4], g_tof.reg[0][0xB5]);
+  report_dev(f, g_tof, g_tof_on, ", ");
+  fprintf(f, "\"mode\": %u, \"mm\": %u, \"starts\": %u, \"ranges\": %u, \"clears\": %u,"
+             " \"final_timeout\": %u, \"sequence\": %u, \"budget_us\": %u,"
+             " \"spad_map\": [%u, %u, %u, %u, %u, %u]},\n",
+          g_tof.mode(), g_tof_mm, g_tof.starts(), g_tof.measurements(), g_tof.clears(),
+          (unsigned)(g_tof.reg(0, 0x71) << 8 | g_tof.reg(0, 0x72)), g_tof.reg(0, 0x01),
+          g_tof.budgetUs(), g_tof.reg(0, 0xB0), g_tof.reg(0, 0xB1), g_tof.reg(0, 0xB2),
+          g_tof.reg(0, 0xB3), g_tof.reg(0, 0xB4), g_tof.reg(0, 0xB5));
   /* register-level history: [ms, kind, channel, a, b] (L: on, off; M/P/2: value) */
   fprintf(f, "    \"log_dropped\": %u, \"log\": [", g_i2c_log_dropped);
   for (uint32_t k = 0; k < g_i2c_log_len; ++k) {
@@ -909,41 +563,21 @@ static void report_i2c_models(FILE* f) {
   fprintf(f, "]},\n");
 }
 
-/* ------------------------------------------------------------------ LAN9252 model */
+/* ------------------------------------------------------------------ LAN9252 */
 
+/* --esc lan9252: the project's LAN9252 PDI model (firmware/lib/emu_esc) behind CS, on
+   the harness's ESC core memory (registers + process RAM 0x1000..0x2FFF), which the
+   --al / --wd / --at actions play the EtherCAT master on. */
 enum { ESC_NONE = 0, ESC_FF = 1, ESC_LAN9252 = 2 };
 
 #define CORE_SIZE 0x3000u
-#define FIFO_MAX 64u
 
 typedef struct {
   int mode;
-  int present;      /* esc=off makes the chip silent */
+  int present;      /* esc=off: the chip vanishes (nothing drives MISO: bytes read 0x00) */
   int cs_high;      /* current CS level */
-  uint32_t nbyte;   /* bytes exchanged since CS went low */
-  uint8_t cmd;
-  uint16_t addr;
-  uint8_t stage[4]; /* register write staging (one DWORD) */
-  uint64_t ready_cycle;
-  uint64_t ready_delay_cycles;
-  uint32_t csr_data, csr_cmd;
-  uint32_t rd_addrlen, wr_addrlen;
-  uint8_t rd_fifo[FIFO_MAX];
-  uint32_t rd_len, rd_pos;
-  int rd_active;
-  uint8_t wr_fifo[FIFO_MAX];
-  uint32_t wr_len, wr_pos;
-  uint16_t wr_addr;
-  int wr_active;
   uint8_t core[CORE_SIZE];
-  /* stats */
-  uint64_t bytes, transactions, digital_resets, byte_test_reads, byte_test_ok_reads;
-  uint64_t hwcfg_ready_reads, csr_reads, csr_writes, pram_reads, pram_writes, bad_cmds;
-  uint64_t al_reads;
-  uint8_t last_inputs[FIFO_MAX];
-  uint32_t last_inputs_len;
-  uint16_t last_inputs_addr;
-  uint64_t last_inputs_cycle;
+  uint64_t bytes, transactions;
   /* heartbeat generator */
   uint16_t hb_addr;
   uint64_t hb_period, hb_next;
@@ -952,6 +586,7 @@ typedef struct {
 } lan_t;
 
 static lan_t g_lan;
+static emu::EmuEsc g_esc(g_clock);
 static avr_irq_t* g_spi_in;
 
 static uint32_t core_get(uint16_t addr, uint32_t size) {
@@ -970,200 +605,19 @@ static void core_put(uint16_t addr, uint32_t size, uint32_t v) {
   }
 }
 
-static int lan_ready(void) { return g_avr->cycle >= g_lan.ready_cycle; }
-
-static void lan_pdi_reset(void) {
-  g_lan.csr_data = g_lan.csr_cmd = 0;
-  g_lan.rd_addrlen = g_lan.wr_addrlen = 0;
-  g_lan.rd_active = g_lan.wr_active = 0;
-  g_lan.rd_len = g_lan.rd_pos = g_lan.wr_len = g_lan.wr_pos = 0;
-  g_lan.ready_cycle = g_avr->cycle + g_lan.ready_delay_cycles;
-}
-
-static uint32_t dwords(uint32_t len) { return (len + 3u) / 4u; }
-
-static uint32_t lan_reg_read(uint16_t reg) {
-  switch (reg) {
-    case 0x0050:
-      return 0x92520001u; /* ID_REV: LAN9252 rev 1 */
-    case 0x0064:
-      ++g_lan.byte_test_reads;
-      if (!lan_ready()) return 0;
-      ++g_lan.byte_test_ok_reads;
-      return 0x87654321u;
-    case 0x0074:
-      if (!lan_ready()) return 0;
-      ++g_lan.hwcfg_ready_reads;
-      return 1u << 27;
-    case 0x0300:
-      return g_lan.csr_data;
-    case 0x0304:
-      return g_lan.csr_cmd; /* accesses complete at once: busy always reads 0 */
-    case 0x0308:
-      return g_lan.rd_addrlen;
-    case 0x030C: {
-      if (!g_lan.rd_active) return 0;
-      uint32_t left = g_lan.rd_len > g_lan.rd_pos ? g_lan.rd_len - g_lan.rd_pos : 0;
-      uint32_t n = dwords(left);
-      if (n > 16) n = 16;
-      return (1u << 31) | (n << 8) | (n ? 1u : 0u);
-    }
-    case 0x0310:
-      return g_lan.wr_addrlen;
-    case 0x0314: {
-      if (!g_lan.wr_active) return 0;
-      uint32_t used = dwords(g_lan.wr_pos);
-      uint32_t space = used >= 16 ? 0 : 16 - used;
-      return (1u << 31) | (space << 8) | (space ? 1u : 0u);
-    }
-    default:
-      return 0;
-  }
-}
-
-static void lan_reg_write(uint16_t reg, uint32_t v) {
-  switch (reg) {
-    case 0x01F8:
-      if (v & 1u) {
-        ++g_lan.digital_resets;
-        lan_pdi_reset();
-      }
-      return;
-    case 0x0300:
-      g_lan.csr_data = v;
-      return;
-    case 0x0304: {
-      g_lan.csr_cmd = v & ~(1u << 31);
-      if (!(v & (1u << 31))) return;
-      uint16_t a = (uint16_t)(v & 0xFFFFu);
-      uint32_t size = (v >> 16) & 7u;
-      if (size != 1 && size != 2 && size != 4) size = 4;
-      if (v & (1u << 30)) {
-        ++g_lan.csr_reads;
-        if (a == 0x0130) ++g_lan.al_reads;
-        g_lan.csr_data = core_get(a, size);
-      } else {
-        ++g_lan.csr_writes;
-        core_put(a, size, g_lan.csr_data);
-      }
-      return;
-    }
-    case 0x0308:
-      g_lan.rd_addrlen = v;
-      return;
-    case 0x030C:
-      if (v & (1u << 30)) { /* abort */
-        g_lan.rd_active = 0;
-        g_lan.rd_len = g_lan.rd_pos = 0;
-      } else if (v & (1u << 31)) {
-        uint16_t a = (uint16_t)(g_lan.rd_addrlen & 0xFFFFu);
-        uint32_t len = (g_lan.rd_addrlen >> 16) & 0x3FFFu;
-        if (len > FIFO_MAX) len = FIFO_MAX;
-        uint32_t padded = dwords(len) * 4u;
-        for (uint32_t i = 0; i < padded; ++i)
-          g_lan.rd_fifo[i] = (uint8_t)core_get((uint16_t)(a + i), 1);
-        g_lan.rd_len = padded;
-        g_lan.rd_pos = 0;
-        g_lan.rd_active = len > 0;
-        ++g_lan.pram_reads;
-      }
-      return;
-    case 0x0310:
-      g_lan.wr_addrlen = v;
-      return;
-    case 0x0314:
-      if (v & (1u << 30)) {
-        g_lan.wr_active = 0;
-        g_lan.wr_len = g_lan.wr_pos = 0;
-      } else if (v & (1u << 31)) {
-        g_lan.wr_addr = (uint16_t)(g_lan.wr_addrlen & 0xFFFFu);
-        g_lan.wr_len = (g_lan.wr_addrlen >> 16) & 0x3FFFu;
-        if (g_lan.wr_len > FIFO_MAX) g_lan.wr_len = FIFO_MAX;
-        g_lan.wr_pos = 0;
-        g_lan.wr_active = g_lan.wr_len > 0;
-      }
-      return;
-    default:
-      return;
-  }
-}
-
-static void lan_wr_fifo_push(uint8_t b) {
-  if (!g_lan.wr_active) return;
-  if (g_lan.wr_pos < FIFO_MAX) g_lan.wr_fifo[g_lan.wr_pos] = b;
-  ++g_lan.wr_pos;
-  if (g_lan.wr_pos >= g_lan.wr_len) { /* complete: commit, padding bytes are ignored */
-    for (uint32_t i = 0; i < g_lan.wr_len; ++i)
-      core_put((uint16_t)(g_lan.wr_addr + i), 1, g_lan.wr_fifo[i]);
-    memcpy(g_lan.last_inputs, g_lan.wr_fifo, g_lan.wr_len);
-    g_lan.last_inputs_len = g_lan.wr_len;
-    g_lan.last_inputs_addr = g_lan.wr_addr;
-    g_lan.last_inputs_cycle = g_avr->cycle;
-    ++g_lan.pram_writes;
-    g_lan.wr_active = 0;
-  }
-}
-
-static uint8_t lan_rd_fifo_pop(void) {
-  if (!g_lan.rd_active || g_lan.rd_pos >= g_lan.rd_len) return 0;
-  uint8_t b = g_lan.rd_fifo[g_lan.rd_pos++];
-  if (g_lan.rd_pos >= g_lan.rd_len) g_lan.rd_active = 0;
-  return b;
-}
-
-/* One SPI byte while CS is low: mosi in, returns MISO for the same 8 clocks. */
-static uint8_t lan_spi_byte(uint8_t mosi) {
-  uint32_t n = g_lan.nbyte++;
-  ++g_lan.bytes;
-  if (n == 0) {
-    g_lan.cmd = mosi;
-    if (mosi != 0x02 && mosi != 0x03) ++g_lan.bad_cmds;
-    return 0xFF;
-  }
-  if (n == 1) {
-    g_lan.addr = (uint16_t)mosi << 8;
-    return 0xFF;
-  }
-  if (n == 2) {
-    g_lan.addr |= mosi;
-    return 0xFF;
-  }
-  uint16_t a = (uint16_t)(g_lan.addr + (n - 3));
-  if (g_lan.cmd == 0x03) {
-    if (a < 0x0020) return lan_rd_fifo_pop();
-    if (a < 0x0040) return 0;
-    return (uint8_t)(lan_reg_read((uint16_t)(a & ~3u)) >> (8 * (a & 3u)));
-  }
-  if (g_lan.cmd == 0x02) {
-    if (a >= 0x0020 && a < 0x0040) {
-      lan_wr_fifo_push(mosi);
-    } else if (a >= 0x0040) {
-      g_lan.stage[a & 3u] = mosi;
-      if ((a & 3u) == 3u)
-        lan_reg_write((uint16_t)(a & ~3u), (uint32_t)g_lan.stage[0] | (uint32_t)g_lan.stage[1] << 8 |
-                                               (uint32_t)g_lan.stage[2] << 16 |
-                                               (uint32_t)g_lan.stage[3] << 24);
-    }
-    return 0xFF;
-  }
-  return 0xFF;
-}
-
 /* MISO for one byte the master clocks out (called at the SPDR write). */
 static uint8_t spi_miso(uint8_t mosi, int* driven) {
   *driven = 1;
   if (g_lan.mode == ESC_FF) return 0xFF;
-  if (g_lan.mode == ESC_LAN9252 && !g_lan.cs_high && g_lan.present) return lan_spi_byte(mosi);
+  if (g_lan.mode == ESC_LAN9252 && !g_lan.cs_high && g_lan.present) {
+    ++g_lan.bytes;
+    sync_clock();
+    return g_esc.transfer(mosi);
+  }
   *driven = 0;
   return 0x00; /* nobody drives MISO: the byte reads 0x00 */
 }
 
-/* Fast SPI (default). simavr 1.6 completes every master transfer after a fixed 100 us
-   whatever the clock divider (checked: ~1630 cycles per SPI.transfer at 8 MHz), which
-   makes each LAN9252 access ~50x slower than on the board. The harness therefore
-   watches SPDR writes itself and completes the transfer after --spi-cycles (default
-   16 = 8 bits at fosc/2 = 8 MHz) by raising the SPI input IRQ (sets SPDR and SPIF);
-   simavr's own late completion still arrives 100 us after a burst and is ignored. */
 #define SPCR_ADDR 0x4C
 #define SPDR_ADDR 0x4E
 static int g_fast_spi = 1;
@@ -1206,9 +660,13 @@ static void cs_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
   int high = value != 0;
   if (high == g_lan.cs_high) return;
   g_lan.cs_high = high;
+  if (g_lan.mode != ESC_LAN9252 || !g_lan.present) return;
+  sync_clock();
   if (!high) {
-    g_lan.nbyte = 0;
     ++g_lan.transactions;
+    g_esc.select();
+  } else {
+    g_esc.deselect();
   }
 }
 
@@ -1262,8 +720,8 @@ static ev_t* g_ev;
 static size_t g_ev_len, g_ev_pos;
 
 static int ev_cmp(const void* a, const void* b) {
-  const ev_t* x = a;
-  const ev_t* y = b;
+  const ev_t* x = (const ev_t*)a;
+  const ev_t* y = (const ev_t*)b;
   return x->cycle < y->cycle ? -1 : x->cycle > y->cycle;
 }
 
@@ -1278,7 +736,7 @@ static void queue_uart(const char* text) {
     }
     if (g_rx_len == g_rx_cap) {
       g_rx_cap = g_rx_cap ? 2 * g_rx_cap : 256;
-      g_rx = realloc(g_rx, g_rx_cap * sizeof *g_rx);
+      g_rx = (rx_byte_t*)realloc(g_rx, g_rx_cap * sizeof *g_rx);
       if (!g_rx) die("out of memory");
     }
     t += g_freq / 10000; /* 100 us per byte (115200 baud needs 87 us) */
@@ -1394,7 +852,7 @@ static void note_wdr(uint32_t pc) {
     wdr_site_t* s = &g_wdr[i];
     if (s->iv_len == s->iv_cap) {
       s->iv_cap = s->iv_cap ? 2 * s->iv_cap : 1024;
-      s->iv = realloc(s->iv, s->iv_cap * sizeof *s->iv);
+      s->iv = (uint64_t*)realloc(s->iv, s->iv_cap * sizeof *s->iv);
       if (!s->iv) die("out of memory");
     }
     s->iv[s->iv_len++] = g_avr->cycle - s->last;
@@ -1455,8 +913,8 @@ typedef struct {
 } prof_fn_t;
 
 static int prof_cmp(const void* a, const void* b) {
-  const prof_fn_t* x = a;
-  const prof_fn_t* y = b;
+  const prof_fn_t* x = (const prof_fn_t*)a;
+  const prof_fn_t* y = (const prof_fn_t*)b;
   return x->n < y->n ? 1 : x->n > y->n ? -1 : 0;
 }
 
@@ -1465,7 +923,7 @@ static void report_profile(FILE* report, elf_firmware_t* f) {
                   " \"top\": [", (unsigned long long)g_prof_total, PROF_PERIOD);
   if (g_prof_hist && g_prof_total) {
     size_t cap = 256, len = 0;
-    prof_fn_t* fns = calloc(cap, sizeof *fns);
+    prof_fn_t* fns = (prof_fn_t*)calloc(cap, sizeof *fns);
     for (uint32_t w = 0; w <= g_avr->flashend / 2 && fns; ++w) {
       if (!g_prof_hist[w]) continue;
       uint32_t base;
@@ -1476,7 +934,7 @@ static void report_profile(FILE* report, elf_firmware_t* f) {
       if (k == len) {
         if (len == cap) {
           cap *= 2;
-          fns = realloc(fns, cap * sizeof *fns);
+          fns = (prof_fn_t*)realloc(fns, cap * sizeof *fns);
           if (!fns) break;
         }
         fns[len].name = name;
@@ -1574,7 +1032,7 @@ int main(int argc, char** argv) {
       const char* colon = strchr(spec, ':');
       if (!colon) die("--at MS:ACTION, not '%s'", spec);
       double t = atof(spec);
-      g_ev = realloc(g_ev, (g_ev_len + 1) * sizeof *g_ev);
+      g_ev = (ev_t*)realloc(g_ev, (g_ev_len + 1) * sizeof *g_ev);
       if (!g_ev) die("out of memory");
       g_ev[g_ev_len].cycle = (uint64_t)(t * (double)g_freq / 1000.0);
       g_ev[g_ev_len].action = strdup(colon + 1);
@@ -1617,7 +1075,7 @@ int main(int argc, char** argv) {
   avr_load_firmware(g_avr, &fw.f);
   g_avr->frequency = (uint32_t)g_freq;
   g_avr->sleep = no_sleep; /* never pace to wall-clock time */
-  g_prof_hist = calloc(g_avr->flashend / 2 + 1, sizeof *g_prof_hist);
+  g_prof_hist = (uint32_t*)calloc(g_avr->flashend / 2 + 1, sizeof *g_prof_hist);
 
   /* UART0: capture TX, no console echo, no host-side sleeping while the AVR polls */
   uint32_t uflags = 0;
@@ -1658,7 +1116,11 @@ int main(int argc, char** argv) {
   g_lan.mode = esc_mode;
   g_lan.present = 1;
   g_lan.cs_high = 1;
-  g_lan.ready_delay_cycles = (uint64_t)ready_us * g_freq / 1000000u;
+  /* the chip is ready at power-on; a digital reset (RESET_CTL) takes --ready-us */
+  g_esc.setResetDelayUs(0);
+  g_esc.powerOn();
+  g_esc.setResetDelayUs((uint32_t)ready_us);
+  g_esc.attachMemory(g_lan.core, CORE_SIZE);
   core_put(0x0130, 2, (uint32_t)al0);
   core_put(0x0440, 2, wd0 ? 1u : 0u);
   {
@@ -1762,7 +1224,7 @@ int main(int argc, char** argv) {
     /* main-loop iterations ended in each simulated millisecond, for comparisons over the
        same window as a firmware STA line (win_ms ending at its MS stamp) */
     const size_t nms = (size_t)(cyc_ms(g_avr->cycle)) + 1;
-    uint32_t* per_ms = calloc(nms, sizeof *per_ms);
+    uint32_t* per_ms = (uint32_t*)calloc(nms, sizeof *per_ms);
     if (per_ms) {
       uint64_t t = s->first;
       for (size_t k = 0; k < s->iv_len; ++k) {
@@ -1833,16 +1295,17 @@ int main(int argc, char** argv) {
           " \"al_reads\": %llu, \"pram_reads\": %llu, \"pram_writes\": %llu, \"bad_cmds\": %llu,"
           " \"heartbeats\": %llu, \"al\": \"0x%04X\",\n",
           mode_names[esc_mode], (unsigned long long)g_lan.bytes,
-          (unsigned long long)g_lan.transactions, (unsigned long long)g_lan.digital_resets,
-          (unsigned long long)g_lan.byte_test_reads, (unsigned long long)g_lan.byte_test_ok_reads,
-          (unsigned long long)g_lan.hwcfg_ready_reads, (unsigned long long)g_lan.csr_reads,
-          (unsigned long long)g_lan.csr_writes, (unsigned long long)g_lan.al_reads,
-          (unsigned long long)g_lan.pram_reads, (unsigned long long)g_lan.pram_writes,
-          (unsigned long long)g_lan.bad_cmds, (unsigned long long)g_lan.hb_count,
+          (unsigned long long)g_lan.transactions, (unsigned long long)g_esc.digitalResets(),
+          (unsigned long long)g_esc.byteTestReads(), (unsigned long long)g_esc.byteTestOkReads(),
+          (unsigned long long)g_esc.hwCfgReadyReads(), (unsigned long long)g_esc.csrReads(),
+          (unsigned long long)g_esc.csrWrites(), (unsigned long long)g_esc.alStatusReads(),
+          (unsigned long long)g_esc.pramReads(), (unsigned long long)g_esc.pramWrites(),
+          (unsigned long long)g_esc.protocolErrors(), (unsigned long long)g_lan.hb_count,
           core_get(0x0130, 2));
+  const emu::EmuEsc::PramWrite& last = g_esc.lastPramWrite();
   fprintf(report, "    \"inputs\": {\"addr\": \"0x%04X\", \"len\": %u, \"ms\": %.3f, \"hex\": \"",
-          g_lan.last_inputs_addr, g_lan.last_inputs_len, cyc_ms(g_lan.last_inputs_cycle));
-  for (uint32_t k = 0; k < g_lan.last_inputs_len; ++k) fprintf(report, "%02X", g_lan.last_inputs[k]);
+          last.addr, last.len, (double)last.atNs / 1e6);
+  for (uint32_t k = 0; k < last.len && k < sizeof last.data; ++k) fprintf(report, "%02X", last.data[k]);
   fprintf(report, "\"}}\n}\n");
   if (report != stderr) fclose(report);
   if (g_uart_out) fclose(g_uart_out);
