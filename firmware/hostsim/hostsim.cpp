@@ -17,6 +17,7 @@
 #include "emu_bus.h"
 #include "emu_devices.h"
 #include "emu_esc.h"
+#include "host_nv.h"
 #include "input_app.h"
 #include "lan9252.h"
 #include "nv_store.h"
@@ -35,18 +36,6 @@ namespace {
 const int kAbiVersion = 3;
 // CPU time of one loop iteration beyond the modelled bus traffic (as the native tests).
 const uint32_t kRestOfLoopUs = 50;
-
-class RamNv : public cc::NvStore {
- public:
-  RamNv() { memset(mem, 0xFF, sizeof mem); }  // erased EEPROM
-  void read(uint16_t addr, uint8_t* data, uint16_t len) const override {
-    if ((uint32_t)addr + len <= sizeof mem) memcpy(data, mem + addr, len);
-  }
-  void write(uint16_t addr, const uint8_t* data, uint16_t len) override {
-    if ((uint32_t)addr + len <= sizeof mem) memcpy(mem + addr, data, len);
-  }
-  uint8_t mem[4096];
-};
 
 // The board's USB serial port as the diag channel sees it: a TX buffer of the size of
 // HardwareSerial's (64 bytes) that the host drains (ccs_diag_read) and an RX buffer the host
@@ -154,7 +143,7 @@ struct InputSlave : Slave {
   emu::EmuAs5600 enc[3];
   emu::EmuVl53l0x tof;
   emu::EmuMpu9250 imu;
-  RamNv nv;
+  hostsim::RamNv nv;
   cc::InputApp* app = 0;
   alignas(cc::InputApp) unsigned char appStore[sizeof(cc::InputApp)];
   alignas(cc::diag::StaticChannel<1024>) unsigned char diagStore[sizeof(cc::diag::StaticChannel<1024>)];
@@ -260,17 +249,7 @@ CCS_API void ccs_attach_esc_memory(Handle* h, uint8_t* mem, uint32_t size) {
 // with the firmware's own ZeroStore; call before ccs_begin.
 CCS_API int ccs_store_zero(Handle* h, const int32_t* offsets) {
   if (h->kind != 0) return 0;
-  InputSlave* in = asInput(h->slave);
-  cc::ZeroStore store(in->nv);
-  uint32_t t = 0;
-  store.beginSave(offsets, t);
-  for (int i = 0; i < 1000; ++i) {
-    t += cc::ZeroStore::kByteSpacingUs;
-    cc::ZeroStore::Save s = store.step(t);
-    if (s == cc::ZeroStore::Save::Ok) return 1;
-    if (s == cc::ZeroStore::Save::Failed) return 0;
-  }
-  return 0;
+  return hostsim::writeZeroRecord(asInput(h->slave)->nv, offsets) ? 1 : 0;
 }
 
 // The firmware's diag channel on a host serial port (as main.cpp sets it up on the board);
@@ -361,16 +340,7 @@ CCS_API void ccs_set_tof_measurement_us(Handle* h, uint32_t us) {
 CCS_API int ccs_pca_ticks(Handle* h, uint8_t first, uint8_t count, uint16_t* ticks) {
   if (h->kind != 1) return 0;
   const emu::EmuPca9685& p = asOutput(h->slave)->pcaDev;
-  const bool asleep = (p.mode1() & 0x10) != 0;
-  for (uint8_t i = 0; i < count; ++i) {
-    const uint8_t ch = (uint8_t)(first + i);
-    const uint16_t on = p.onCount(ch), off = p.offCount(ch);
-    if (asleep || !p.present() || (on & 0x1000) || (off & 0x1000)) {
-      ticks[i] = 0;
-    } else {
-      ticks[i] = (uint16_t)((off - on) & 0x0FFF);
-    }
-  }
+  for (uint8_t i = 0; i < count; ++i) ticks[i] = p.present() ? p.pulseTicks((uint8_t)(first + i)) : 0;
   return count;
 }
 

@@ -89,21 +89,42 @@ extern "C" {
 #include <avr_uart.h>
 }
 
+#include <vector>
+
 #include "emu_bus.h"
 #include "emu_devices.h"
 #include "emu_esc.h"
 #include "virtual_clock.h"
 
+/* One simulated board per thread: all harness state at file scope is BOARD (thread_local),
+   so the shared library (cc_simavr_lib.cpp, the same code) runs each AVR with its own
+   device models in a thread of its own; the command line runs one in its main thread. */
+#define BOARD static thread_local
+
 /* ------------------------------------------------------------------ utilities */
 
-static void die(const char* fmt, ...) {
+#ifdef CC_SIMAVR_LIB
+/* the library reports a bad start to its caller instead of ending the process */
+struct BoardError {
+  char what[256];
+};
+#endif
+
+[[noreturn]] static void die(const char* fmt, ...) {
   va_list ap;
   va_start(ap, fmt);
+#ifdef CC_SIMAVR_LIB
+  BoardError e;
+  vsnprintf(e.what, sizeof e.what, fmt, ap);
+  va_end(ap);
+  throw e;
+#else
   fprintf(stderr, "cc_simavr: ");
   vfprintf(stderr, fmt, ap);
   fprintf(stderr, "\n");
   va_end(ap);
   exit(2);
+#endif
 }
 
 static double now_wall(void) {
@@ -120,22 +141,24 @@ static unsigned long parse_num(const char* s, const char* what) {
   return v;
 }
 
-static avr_t* g_avr;
-static uint64_t g_freq = 16000000;
+BOARD avr_t* g_avr;
+BOARD uint64_t g_freq = 16000000;
 
 static double cyc_ms(uint64_t c) { return (double)c * 1000.0 / (double)g_freq; }
 static double cyc_us(uint64_t c) { return (double)c * 1e6 / (double)g_freq; }
 
 /* ------------------------------------------------------------------ UART */
 
-static FILE* g_uart_out;
-static FILE* g_uart_times; /* --uart-times: simulated ms at which each '$' was sent */
-static uint64_t g_uart_bytes;
+BOARD FILE* g_uart_out;
+BOARD std::vector<uint8_t>* g_uart_capture; /* the library: TX bytes for its caller */
+BOARD FILE* g_uart_times; /* --uart-times: simulated ms at which each '$' was sent */
+BOARD uint64_t g_uart_bytes;
 
 static void uart_tx_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
   (void)irq;
   (void)param;
-  fputc((int)(value & 0xFF), g_uart_out);
+  if (g_uart_out) fputc((int)(value & 0xFF), g_uart_out);
+  if (g_uart_capture) g_uart_capture->push_back((uint8_t)value);
   ++g_uart_bytes;
   if (g_uart_times && (value & 0xFF) == '$') fprintf(g_uart_times, "%.3f\n", cyc_ms(g_avr->cycle));
 }
@@ -144,9 +167,9 @@ typedef struct {
   uint64_t cycle;
   uint8_t byte;
 } rx_byte_t;
-static rx_byte_t* g_rx;
-static size_t g_rx_len, g_rx_cap, g_rx_pos;
-static avr_irq_t* g_uart_in;
+BOARD rx_byte_t* g_rx;
+BOARD size_t g_rx_len, g_rx_cap, g_rx_pos;
+BOARD avr_irq_t* g_uart_in;
 
 /* ------------------------------------------------------------------ I2C slave models */
 
@@ -166,10 +189,10 @@ typedef struct {
   uint16_t a, b;
 } i2c_log_t;
 
-static i2c_log_t g_i2c_log[LOG_MAX];
-static uint32_t g_i2c_log_len, g_i2c_log_dropped;
+BOARD i2c_log_t g_i2c_log[LOG_MAX];
+BOARD uint32_t g_i2c_log_len, g_i2c_log_dropped;
 
-static emu::VirtualClock g_clock;
+BOARD emu::VirtualClock g_clock;
 
 /* The models' time: the AVR's, before every call into a model. */
 static void sync_clock(void) { g_clock.setNs(g_avr->cycle * 1000000000ull / g_freq); }
@@ -192,16 +215,16 @@ struct PcaLog : emu::EmuPca9685::ChangeLog {
 };
 
 #define N_ENC 3
-static emu::EmuBus g_bus(g_clock);
-static emu::EmuPca9685 g_pca;
-static emu::EmuTca9548a g_mux;
-static emu::EmuAs5600 g_enc[N_ENC];
-static emu::EmuMpu9250 g_mpu;
-static emu::EmuVl53l0x g_tof;
-static PcaLog g_pca_log;
-static int g_pca_on, g_mux_on, g_enc_on, g_mpu_on, g_tof_on;
-static uint16_t g_tof_mm = 500;
-static int16_t g_imu_raw[6] = {0, 0, 16384, 0, 0, 0}; /* ax ay az gx gy gz, raw counts */
+BOARD emu::EmuBus g_bus(g_clock);
+BOARD emu::EmuPca9685 g_pca;
+BOARD emu::EmuTca9548a g_mux;
+BOARD emu::EmuAs5600 g_enc[N_ENC];
+BOARD emu::EmuMpu9250 g_mpu;
+BOARD emu::EmuVl53l0x g_tof;
+BOARD PcaLog g_pca_log;
+BOARD int g_pca_on, g_mux_on, g_enc_on, g_mpu_on, g_tof_on;
+BOARD uint16_t g_tof_mm = 500;
+BOARD int16_t g_imu_raw[6] = {0, 0, 16384, 0, 0, 0}; /* ax ay az gx gy gz, raw counts */
 
 /* imu= gives raw counts: hand the model the physical values that read back as exactly
    these counts at the full scales the firmware configured (GYRO_CONFIG, ACCEL_CONFIG). */
@@ -217,10 +240,10 @@ static void set_answering(emu::Device& d, int on) {
   d.faults.addrNack = on ? 0 : emu::Faults::kForever;
 }
 
-static int g_i2c_models;       /* any model attached */
-static int g_i2c_selected;     /* the current address was ACKed */
-static avr_irq_t* g_twi_in;
-static uint64_t g_i2c_acked, g_i2c_nacked, g_i2c_rbytes, g_i2c_wbytes;
+BOARD int g_i2c_models;       /* any model attached */
+BOARD int g_i2c_selected;     /* the current address was ACKed */
+BOARD avr_irq_t* g_twi_in;
+BOARD uint64_t g_i2c_acked, g_i2c_nacked, g_i2c_rbytes, g_i2c_wbytes;
 
 static void twi_reply(uint8_t msg, uint8_t addr, uint8_t data) {
   avr_raise_irq(g_twi_in, avr_twi_irq_msg(msg, addr, data));
@@ -240,17 +263,17 @@ static void i2c_end(void) {
 }
 /* ------------------------------------------------------------------ I2C master hook */
 
-static uint32_t g_twi_starts;
+BOARD uint32_t g_twi_starts;
 /* START (with its address) .. STOP of each transaction: the bus time the master saw */
-static int g_twi_in_txn;
-static uint64_t g_twi_txn_start, g_twi_txn_cycles, g_twi_txns;
-static uint32_t g_twi_addr_count[128];
-static uint32_t g_twi_addr_acked[128];
-static int g_twi_after_sla;   /* SLA+W sent, its status not seen yet: 1 NACKed, 2 ACKed */
-static int g_twi_fix = 1;     /* --raw-twi: keep simavr's status codes */
-static uint32_t g_twi_fixed;
-static uint32_t g_twi_sla_ack_fixed;
-static int g_twi_trace; /* CC_SIMAVR_TWI_TRACE=1: every TWI message and status on stderr */
+BOARD int g_twi_in_txn;
+BOARD uint64_t g_twi_txn_start, g_twi_txn_cycles, g_twi_txns;
+BOARD uint32_t g_twi_addr_count[128];
+BOARD uint32_t g_twi_addr_acked[128];
+BOARD int g_twi_after_sla;   /* SLA+W sent, its status not seen yet: 1 NACKed, 2 ACKed */
+BOARD int g_twi_fix = 1;     /* --raw-twi: keep simavr's status codes */
+BOARD uint32_t g_twi_fixed;
+BOARD uint32_t g_twi_sla_ack_fixed;
+BOARD int g_twi_trace; /* CC_SIMAVR_TWI_TRACE=1: every TWI message and status on stderr */
 
 static void twi_out_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
   (void)irq;
@@ -303,7 +326,7 @@ static void twi_out_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
   }
 }
 
-static uint32_t g_twi_status[256]; /* TWSR values the TWI reported (0x20 SLA+W NACK, ...) */
+BOARD uint32_t g_twi_status[256]; /* TWSR values the TWI reported (0x20 SLA+W NACK, ...) */
 
 /* simavr 1.6 reports the SLA+W phase with the data-phase codes: 0x30 (data byte NACKed)
    instead of 0x20 (SLA+W NACKed), and 0x28 (data ACKed) instead of 0x18 (SLA+W ACKed).
@@ -336,7 +359,7 @@ static void twi_status_hook(struct avr_irq_t* irq, uint32_t value, void* param) 
 #define TWCR_TWSTA 0x20
 #define TWCR_TWSTO 0x10
 #define TWCR_TWEN 0x04
-static uint64_t g_twint_cleared;
+BOARD uint64_t g_twint_cleared;
 
 /* Bus timing of the TWI. simavr 1.6 raises TWINT a fixed time after each TWCR write
    (START at once, an address or data byte after 9 us) whatever TWBR / TWPS say, ~2.5x
@@ -347,13 +370,13 @@ static uint64_t g_twint_cleared;
    for 1 period (the drivers wait for it). Clock stretching adds --at MS:scl=stretch:US to every byte;
    scl=low holds SCL low (no TWINT ever: the master's timeout, and SCL reads low on the
    pin for the bus clear); scl=ok ends both. --twi-timing simavr keeps simavr's timing. */
-static avr_twi_t* g_twi;
-static int g_twi_real = 1;
-static uint64_t g_twi_mine_when;  /* 'when' of the timer the harness registered last */
-static uint64_t g_twi_retimed, g_twi_bytes_timed, g_twi_stops_timed;
-static uint64_t g_twi_stretch_cycles;
-static int g_scl_low;
-static avr_irq_t* g_scl_pin;  /* SCL as an ioport input (Mega PD0, Uno PC5) */
+BOARD avr_twi_t* g_twi;
+BOARD int g_twi_real = 1;
+BOARD uint64_t g_twi_mine_when;  /* 'when' of the timer the harness registered last */
+BOARD uint64_t g_twi_retimed, g_twi_bytes_timed, g_twi_stops_timed;
+BOARD uint64_t g_twi_stretch_cycles;
+BOARD int g_scl_low;
+BOARD avr_irq_t* g_scl_pin;  /* SCL as an ioport input (Mega PD0, Uno PC5) */
 
 static uint32_t twi_scl_cycles(avr_t* avr) {
   const uint8_t twps = avr->data[TWSR_ADDR] & 0x03;
@@ -451,7 +474,8 @@ static void i2c_enable(const char* list) {
 static void i2c_models_init(void) {
   g_pca.setChangeLog(&g_pca_log);
   g_tof.setDistanceMm(g_tof_mm);
-  g_tof.setSpadInfo(0x86); /* 6 aperture reference SPADs */
+  g_tof.setSpadInfo(0x86);      /* 6 aperture reference SPADs */
+  g_tof.setMeasurementUs(0);    /* a range every timing budget the firmware programs */
   for (int i = 0; i < N_ENC; ++i) g_enc[i].setRaw((uint16_t)(1000 + 1000 * i));
   for (int i = 0; i < N_ENC; ++i) g_enc[i].setMagnitude(0x800);
   imu_apply();
@@ -585,9 +609,9 @@ typedef struct {
   uint64_t hb_count;
 } lan_t;
 
-static lan_t g_lan;
-static emu::EmuEsc g_esc(g_clock);
-static avr_irq_t* g_spi_in;
+BOARD lan_t g_lan;
+BOARD emu::EmuEsc g_esc(g_clock);
+BOARD avr_irq_t* g_spi_in;
 
 static uint32_t core_get(uint16_t addr, uint32_t size) {
   uint32_t v = 0;
@@ -620,10 +644,10 @@ static uint8_t spi_miso(uint8_t mosi, int* driven) {
 
 #define SPCR_ADDR 0x4C
 #define SPDR_ADDR 0x4E
-static int g_fast_spi = 1;
-static uint32_t g_spi_cycles = 16;
-static uint8_t g_spi_pending;
-static uint64_t g_spi_fast_bytes;
+BOARD int g_fast_spi = 1;
+BOARD uint32_t g_spi_cycles = 16;
+BOARD uint8_t g_spi_pending;
+BOARD uint64_t g_spi_fast_bytes;
 
 static avr_cycle_count_t spi_done(struct avr_t* avr, avr_cycle_count_t when, void* param) {
   (void)avr;
@@ -671,8 +695,8 @@ static void cs_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
 }
 
 #define MAX_RESETS 64
-static uint64_t g_reset_cycle[MAX_RESETS];
-static uint32_t g_resets;
+BOARD uint64_t g_reset_cycle[MAX_RESETS];
+BOARD uint32_t g_resets;
 
 /* Bootloader hand-over (--boot): what the board's bootloader leaves for the application
    at every reset, applied when the core is back at the reset vector.
@@ -687,8 +711,8 @@ static uint32_t g_resets;
    The power-on at cycle 0 sets PORF first. --at MS:wdreset resets the core as the
    watchdog does (MCUSR = WDRF). */
 enum { BOOT_NONE = 0, BOOT_OPTIBOOT, BOOT_OPTIBOOT44, BOOT_STK500V2 };
-static int g_boot = BOOT_NONE;
-static uint32_t g_boot_handovers;
+BOARD int g_boot = BOOT_NONE;
+BOARD uint32_t g_boot_handovers;
 #define MCUSR_ADDR 0x54
 #define MCUSR_WDRF 0x08
 
@@ -716,8 +740,8 @@ typedef struct {
   uint64_t cycle;
   char* action;
 } ev_t;
-static ev_t* g_ev;
-static size_t g_ev_len, g_ev_pos;
+BOARD ev_t* g_ev;
+BOARD size_t g_ev_len, g_ev_pos;
 
 static int ev_cmp(const void* a, const void* b) {
   const ev_t* x = (const ev_t*)a;
@@ -813,20 +837,20 @@ typedef struct {
   size_t long_n;
   size_t iv_len, iv_cap;
 } wdr_site_t;
-static wdr_site_t g_wdr[MAX_WDR_PCS];
-static int g_wdr_sites;
+BOARD wdr_site_t g_wdr[MAX_WDR_PCS];
+BOARD int g_wdr_sites;
 
 /* Long-iteration profile: the PC is sampled every PROF_PERIOD cycles into a ring; when
    a main-loop iteration ends after more than 2 ms, the samples of that iteration are
    added to a histogram of PCs, reported per function (ELF symbols) at the end. */
 #define PROF_PERIOD 128u
 #define PROF_RING 8192u /* 65 ms at 16 MHz */
-static uint32_t g_prof_ring[PROF_RING];
-static uint64_t g_prof_n;          /* samples taken */
-static uint64_t g_prof_mark;       /* g_prof_n at the previous main-loop WDR */
-static uint64_t g_prof_next;       /* cycle of the next sample */
-static uint32_t* g_prof_hist;      /* per flash byte address / 2 */
-static uint64_t g_prof_total;
+BOARD uint32_t g_prof_ring[PROF_RING];
+BOARD uint64_t g_prof_n;          /* samples taken */
+BOARD uint64_t g_prof_mark;       /* g_prof_n at the previous main-loop WDR */
+BOARD uint64_t g_prof_next;       /* cycle of the next sample */
+BOARD uint32_t* g_prof_hist;      /* per flash byte address / 2 */
+BOARD uint64_t g_prof_total;
 
 static void prof_fold(void) {
   uint64_t from = g_prof_mark;
@@ -838,7 +862,12 @@ static void prof_fold(void) {
   }
 }
 
+BOARD int g_loop_stats = 1;   /* the library only counts WDRs: no intervals, no profile */
+BOARD uint64_t g_wdr_total;
+
 static void note_wdr(uint32_t pc) {
+  ++g_wdr_total;
+  if (!g_loop_stats) return;
   int i;
   for (i = 0; i < g_wdr_sites; ++i)
     if (g_wdr[i].pc == pc) break;
@@ -871,7 +900,7 @@ static int u64_cmp(const void* a, const void* b) {
   return x < y ? -1 : x > y;
 }
 
-static uint32_t g_wd_log_msgs;
+BOARD uint32_t g_wd_log_msgs;
 
 static void logger(avr_t* avr, const int level, const char* fmt, va_list ap) {
   char buf[512];
@@ -956,6 +985,134 @@ static void report_profile(FILE* report, elf_firmware_t* f) {
   fprintf(report, "]},\n");
 }
 
+/* the struct layout depends on ELF_SYMBOLS; give the library room either way */
+BOARD union {
+  elf_firmware_t f;
+  uint8_t pad[sizeof(elf_firmware_t) + 4096];
+} g_fw;
+
+/* Load the image into a new core and attach the hooks and models (--i2c chosen before). */
+static void board_setup(const char* mcu, const char* elf, int esc_mode, unsigned long ready_us,
+                        const char* cs_spec, int verbose) {
+  avr_global_logger_set(logger);
+
+  memset(&g_fw, 0, sizeof g_fw);
+  if (elf_read_firmware(elf, &g_fw.f) != 0) die("cannot read ELF '%s'", elf);
+  g_fw.f.frequency = (uint32_t)g_freq;
+  snprintf(g_fw.f.mmcu, sizeof g_fw.f.mmcu, "%s", mcu);
+
+  g_avr = avr_make_mcu_by_name(mcu);
+  if (!g_avr) die("unknown MCU '%s'", mcu);
+  avr_init(g_avr);
+  g_avr->log = verbose ? (verbose > 1 ? LOG_TRACE : LOG_WARNING) : LOG_ERROR;
+  avr_load_firmware(g_avr, &g_fw.f);
+  g_avr->frequency = (uint32_t)g_freq;
+  g_avr->sleep = no_sleep; /* never pace to wall-clock time */
+  g_prof_hist = (uint32_t*)calloc(g_avr->flashend / 2 + 1, sizeof *g_prof_hist);
+
+  /* UART0: capture TX, no console echo, no host-side sleeping while the AVR polls */
+  uint32_t uflags = 0;
+  avr_ioctl(g_avr, AVR_IOCTL_UART_GET_FLAGS('0'), &uflags);
+  uflags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
+  avr_ioctl(g_avr, AVR_IOCTL_UART_SET_FLAGS('0'), &uflags);
+  avr_irq_register_notify(avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
+                          uart_tx_hook, 0);
+  g_uart_in = avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+
+  avr_irq_t* twi_out = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT);
+  if (!twi_out) twi_out = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_OUTPUT);
+  if (twi_out) {
+    twi_out->flags &= (uint8_t)~IRQ_FLAG_FILTERED; /* equal consecutive bytes must arrive */
+    avr_irq_register_notify(twi_out, twi_out_hook, 0);
+  }
+  g_twi_in = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_INPUT);
+  if (!g_twi_in) g_twi_in = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_INPUT);
+  if (g_twi_in) g_twi_in->flags &= (uint8_t)~IRQ_FLAG_FILTERED;
+  else if (g_i2c_models) die("no TWI input IRQ on %s", mcu);
+  for (avr_io_t* io = g_avr->io_port; io; io = io->next)
+    if (io->kind && !strcmp(io->kind, "twi")) g_twi = (avr_twi_t*)io;
+  if (g_twi_real && !g_twi) die("no TWI on %s", mcu);
+  if (g_twi_fix || g_twi_real) avr_register_io_write(g_avr, TWCR_ADDR, twcr_write_hook, 0);
+  /* SCL: Mega D21 = PD0, Uno A5 = PC5 */
+  if (!strcmp(mcu, "atmega2560") || !strcmp(mcu, "atmega1280"))
+    g_scl_pin = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 0);
+  else
+    g_scl_pin = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ('C'), 5);
+  avr_irq_t* twi_st = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_STATUS);
+  if (!twi_st) twi_st = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_STATUS);
+  if (twi_st) {
+    twi_st->flags &= (uint8_t)~IRQ_FLAG_FILTERED;
+    avr_irq_register_notify(twi_st, twi_status_hook, 0);
+  }
+
+  memset(&g_lan, 0, sizeof g_lan);
+  g_lan.mode = esc_mode;
+  g_lan.present = 1;
+  g_lan.cs_high = 1;
+  /* the chip is ready at power-on; a digital reset (RESET_CTL) takes --ready-us */
+  g_esc.setResetDelayUs(0);
+  g_esc.powerOn();
+  g_esc.setResetDelayUs((uint32_t)ready_us);
+  g_esc.attachMemory(g_lan.core, CORE_SIZE);
+  {
+    char port;
+    unsigned pin;
+    if (cs_spec) {
+      if (sscanf(cs_spec, "%c:%u", &port, &pin) != 2 || pin > 7) die("--cs PORT:PIN, e.g. H:6");
+    } else if (!strcmp(mcu, "atmega2560") || !strcmp(mcu, "atmega1280")) {
+      port = 'H', pin = 6; /* Mega D9 = PH6 */
+    } else {
+      port = 'B', pin = 1; /* Uno D9 = PB1 */
+    }
+    avr_irq_t* cs = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ(toupper((unsigned char)port)), (int)pin);
+    /* the cores declare SPI without a name (0); newer ones use '0' */
+    g_spi_in = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_INPUT);
+    avr_irq_t* spi_out = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_OUTPUT);
+    if (!g_spi_in || !spi_out) {
+      g_spi_in = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ('0'), SPI_IRQ_INPUT);
+      spi_out = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ('0'), SPI_IRQ_OUTPUT);
+    }
+    if (!cs || !g_spi_in || !spi_out) die("no SPI0 / CS port IRQs on %s", mcu);
+    g_spi_in->flags &= (uint8_t)~IRQ_FLAG_FILTERED; /* equal consecutive bytes must arrive */
+    avr_irq_register_notify(cs, cs_hook, 0);
+    avr_irq_register_notify(spi_out, spi_out_hook, 0);
+    if (g_fast_spi) avr_register_io_write(g_avr, SPDR_ADDR, spdr_write_hook, 0);
+  }
+
+  boot_install();
+}
+
+/* One avr_run() step and what the harness does between steps; NULL, or why the run ended. */
+static const char* board_step(void) {
+  avr_t* const avr = g_avr;
+  const uint32_t pc = avr->pc;
+  if (avr->state == cpu_Running && pc + 1 < avr->flashend + 1u && avr->flash[pc] == 0xA8 &&
+      avr->flash[pc + 1] == 0x95)
+    note_wdr(pc);
+  if (g_loop_stats && avr->cycle >= g_prof_next) {
+    g_prof_ring[g_prof_n++ % PROF_RING] = pc;
+    g_prof_next = avr->cycle + PROF_PERIOD;
+  }
+  const int st = avr_run(avr);
+  if (st == cpu_Done || st == cpu_Crashed) return st == cpu_Done ? "done" : "crashed";
+  if (avr->pc == 0 && avr->cycle > 0) {
+    if (g_resets < MAX_RESETS) g_reset_cycle[g_resets] = avr->cycle;
+    ++g_resets;
+    boot_handover();
+  }
+  while (g_ev_pos < g_ev_len && avr->cycle >= g_ev[g_ev_pos].cycle)
+    run_action(g_ev[g_ev_pos++].action);
+  while (g_rx_pos < g_rx_len && avr->cycle >= g_rx[g_rx_pos].cycle)
+    avr_raise_irq(g_uart_in, g_rx[g_rx_pos++].byte);
+  if (g_lan.hb_on && avr->cycle >= g_lan.hb_next) {
+    core_put(g_lan.hb_addr, 2, (core_get(g_lan.hb_addr, 2) + 1u) & 0xFFFFu);
+    g_lan.hb_next += g_lan.hb_period;
+    ++g_lan.hb_count;
+  }
+  return 0;
+}
+
+#ifndef CC_SIMAVR_LIB
 /* ------------------------------------------------------------------ main */
 
 static void usage(void) {
@@ -1056,130 +1213,18 @@ int main(int argc, char** argv) {
   FILE* report = report_path ? fopen(report_path, "w") : stderr;
   if (!report) die("cannot open report: %s", strerror(errno));
 
-  avr_global_logger_set(logger);
-
-  /* the struct layout depends on ELF_SYMBOLS; give the library room either way */
-  static union {
-    elf_firmware_t f;
-    uint8_t pad[sizeof(elf_firmware_t) + 4096];
-  } fw;
-  memset(&fw, 0, sizeof fw);
-  if (elf_read_firmware(elf, &fw.f) != 0) die("cannot read ELF '%s'", elf);
-  fw.f.frequency = (uint32_t)g_freq;
-  snprintf(fw.f.mmcu, sizeof fw.f.mmcu, "%s", mcu);
-
-  g_avr = avr_make_mcu_by_name(mcu);
-  if (!g_avr) die("unknown MCU '%s'", mcu);
-  avr_init(g_avr);
-  g_avr->log = verbose ? (verbose > 1 ? LOG_TRACE : LOG_WARNING) : LOG_ERROR;
-  avr_load_firmware(g_avr, &fw.f);
-  g_avr->frequency = (uint32_t)g_freq;
-  g_avr->sleep = no_sleep; /* never pace to wall-clock time */
-  g_prof_hist = (uint32_t*)calloc(g_avr->flashend / 2 + 1, sizeof *g_prof_hist);
-
-  /* UART0: capture TX, no console echo, no host-side sleeping while the AVR polls */
-  uint32_t uflags = 0;
-  avr_ioctl(g_avr, AVR_IOCTL_UART_GET_FLAGS('0'), &uflags);
-  uflags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
-  avr_ioctl(g_avr, AVR_IOCTL_UART_SET_FLAGS('0'), &uflags);
-  avr_irq_register_notify(avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
-                          uart_tx_hook, 0);
-  g_uart_in = avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
-
-  avr_irq_t* twi_out = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT);
-  if (!twi_out) twi_out = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_OUTPUT);
-  if (twi_out) {
-    twi_out->flags &= (uint8_t)~IRQ_FLAG_FILTERED; /* equal consecutive bytes must arrive */
-    avr_irq_register_notify(twi_out, twi_out_hook, 0);
-  }
-  g_twi_in = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_INPUT);
-  if (!g_twi_in) g_twi_in = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_INPUT);
-  if (g_twi_in) g_twi_in->flags &= (uint8_t)~IRQ_FLAG_FILTERED;
-  else if (g_i2c_models) die("no TWI input IRQ on %s", mcu);
-  for (avr_io_t* io = g_avr->io_port; io; io = io->next)
-    if (io->kind && !strcmp(io->kind, "twi")) g_twi = (avr_twi_t*)io;
-  if (g_twi_real && !g_twi) die("no TWI on %s", mcu);
-  if (g_twi_fix || g_twi_real) avr_register_io_write(g_avr, TWCR_ADDR, twcr_write_hook, 0);
-  /* SCL: Mega D21 = PD0, Uno A5 = PC5 */
-  if (!strcmp(mcu, "atmega2560") || !strcmp(mcu, "atmega1280"))
-    g_scl_pin = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 0);
-  else
-    g_scl_pin = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ('C'), 5);
-  avr_irq_t* twi_st = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_STATUS);
-  if (!twi_st) twi_st = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_STATUS);
-  if (twi_st) {
-    twi_st->flags &= (uint8_t)~IRQ_FLAG_FILTERED;
-    avr_irq_register_notify(twi_st, twi_status_hook, 0);
-  }
-
-  memset(&g_lan, 0, sizeof g_lan);
-  g_lan.mode = esc_mode;
-  g_lan.present = 1;
-  g_lan.cs_high = 1;
-  /* the chip is ready at power-on; a digital reset (RESET_CTL) takes --ready-us */
-  g_esc.setResetDelayUs(0);
-  g_esc.powerOn();
-  g_esc.setResetDelayUs((uint32_t)ready_us);
-  g_esc.attachMemory(g_lan.core, CORE_SIZE);
+  board_setup(mcu, elf, esc_mode, ready_us, cs_spec, verbose);
   core_put(0x0130, 2, (uint32_t)al0);
   core_put(0x0440, 2, wd0 ? 1u : 0u);
-  {
-    char port;
-    unsigned pin;
-    if (cs_spec) {
-      if (sscanf(cs_spec, "%c:%u", &port, &pin) != 2 || pin > 7) die("--cs PORT:PIN, e.g. H:6");
-    } else if (!strcmp(mcu, "atmega2560") || !strcmp(mcu, "atmega1280")) {
-      port = 'H', pin = 6; /* Mega D9 = PH6 */
-    } else {
-      port = 'B', pin = 1; /* Uno D9 = PB1 */
-    }
-    avr_irq_t* cs = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ(toupper((unsigned char)port)), (int)pin);
-    /* the cores declare SPI without a name (0); newer ones use '0' */
-    g_spi_in = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_INPUT);
-    avr_irq_t* spi_out = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_OUTPUT);
-    if (!g_spi_in || !spi_out) {
-      g_spi_in = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ('0'), SPI_IRQ_INPUT);
-      spi_out = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ('0'), SPI_IRQ_OUTPUT);
-    }
-    if (!cs || !g_spi_in || !spi_out) die("no SPI0 / CS port IRQs on %s", mcu);
-    g_spi_in->flags &= (uint8_t)~IRQ_FLAG_FILTERED; /* equal consecutive bytes must arrive */
-    avr_irq_register_notify(cs, cs_hook, 0);
-    avr_irq_register_notify(spi_out, spi_out_hook, 0);
-    if (g_fast_spi) avr_register_io_write(g_avr, SPDR_ADDR, spdr_write_hook, 0);
-  }
-
-  boot_install();
   const uint64_t end = (uint64_t)(ms * (double)g_freq / 1000.0);
   const double t0 = now_wall();
   const char* stop = "time";
   uint64_t steps = 0;
   while (g_avr->cycle < end) {
-    const uint32_t pc = g_avr->pc;
-    if (g_avr->state == cpu_Running && pc + 1 < g_avr->flashend + 1u && g_avr->flash[pc] == 0xA8 &&
-        g_avr->flash[pc + 1] == 0x95)
-      note_wdr(pc);
-    if (g_avr->cycle >= g_prof_next) {
-      g_prof_ring[g_prof_n++ % PROF_RING] = pc;
-      g_prof_next = g_avr->cycle + PROF_PERIOD;
-    }
-    const int st = avr_run(g_avr);
-    if (st == cpu_Done || st == cpu_Crashed) {
-      stop = st == cpu_Done ? "done" : "crashed";
+    const char* why = board_step();
+    if (why) {
+      stop = why;
       break;
-    }
-    if (g_avr->pc == 0 && g_avr->cycle > 0) {
-      if (g_resets < MAX_RESETS) g_reset_cycle[g_resets] = g_avr->cycle;
-      ++g_resets;
-      boot_handover();
-    }
-    while (g_ev_pos < g_ev_len && g_avr->cycle >= g_ev[g_ev_pos].cycle)
-      run_action(g_ev[g_ev_pos++].action);
-    while (g_rx_pos < g_rx_len && g_avr->cycle >= g_rx[g_rx_pos].cycle)
-      avr_raise_irq(g_uart_in, g_rx[g_rx_pos++].byte);
-    if (g_lan.hb_on && g_avr->cycle >= g_lan.hb_next) {
-      core_put(g_lan.hb_addr, 2, (core_get(g_lan.hb_addr, 2) + 1u) & 0xFFFFu);
-      g_lan.hb_next += g_lan.hb_period;
-      ++g_lan.hb_count;
     }
     if (wall_limit > 0 && (++steps & 0xFFFFF) == 0 && now_wall() - t0 > wall_limit) {
       stop = "wall-limit";
@@ -1253,7 +1298,7 @@ int main(int argc, char** argv) {
   } else {
     fprintf(report, "  \"loop\": null,\n");
   }
-  report_profile(report, &fw.f);
+  report_profile(report, &g_fw.f);
   fprintf(report, "  \"i2c\": {\"starts\": %u, \"addr_attempts\": {", g_twi_starts);
   int first = 1;
   for (int a = 0; a < 128; ++a)
@@ -1312,3 +1357,4 @@ int main(int argc, char** argv) {
   if (g_uart_times) fclose(g_uart_times);
   return strcmp(stop, "crashed") == 0 ? 3 : 0;
 }
+#endif  /* !CC_SIMAVR_LIB */

@@ -82,17 +82,18 @@ class EmuAs5600 : public RegisterDevice {
 // Register pages selected by 0xFF (0, 1, 6, 7 are used by ST's init). Models: model id,
 // stop variable, the NVM SPAD info handshake, reference SPAD map, SYSRANGE_START (VHV /
 // phase calibration, single and back-to-back ranging), interrupt status and clear,
-// range results. Calibrations complete after calibrationUs; a range takes the timing
-// budget the registers program (sequence steps, VCSEL periods and step timeouts, decoded
-// as ST's API does), or measurementUs when set or when the registers set no budget.
+// range results. Calibrations complete after calibrationUs; a range takes measurementUs
+// (default 30 ms), or with setMeasurementUs(0) the timing budget the registers program
+// (sequence steps, VCSEL periods, step timeouts, decoded as ST's API reads it back), as
+// the chip does; before the registers set a final-range step, measurementUs.
 class EmuVl53l0x : public Device {
  public:
   EmuVl53l0x() : Device(0x29) { powerOnReset(); }
   void setDistanceMm(uint16_t mm) { distance_ = mm; }
   void setSpadInfo(uint8_t info) { spadInfo_ = info; }
   void setMeasurementUs(uint32_t us) {
-    measureUs_ = us;
-    measureFixed_ = true;
+    budgetFromRegisters_ = us == 0;
+    if (us) measureUs_ = us;
   }
   void setCalibrationUs(uint32_t us) { calUs_ = us; }
   void setSpadReadyDelayUs(uint32_t us) { spadDelayUs_ = us; }
@@ -136,7 +137,7 @@ class EmuVl53l0x : public Device {
   uint8_t spadInfo_ = 0x85;  // 5 SPADs, aperture
   uint8_t stopVar_ = 0x3C;
   uint32_t measureUs_ = 30000;
-  bool measureFixed_ = false;
+  bool budgetFromRegisters_ = false;
   uint32_t starts_ = 0;
   uint32_t clears_ = 0;
   uint32_t calUs_ = 2000;
@@ -222,6 +223,13 @@ class EmuPca9685 : public RegisterDevice {
   uint8_t prescale() const { return regs_[0xFE]; }
   uint16_t onCount(uint8_t ch) const;
   uint16_t offCount(uint8_t ch) const;  // incl. bit 12 = full off
+  // Pulse length in ticks the registers ask of channel ch; 0 = no pulse (asleep, full
+  // off / full on).
+  uint16_t pulseTicks(uint8_t ch) const {
+    const uint16_t on = onCount(ch), off = offCount(ch);
+    if ((regs_[0x00] & 0x10) || (on & 0x1000) || (off & 0x1000)) return 0;
+    return (uint16_t)((off - on) & 0x0FFF);
+  }
   // Channel writes while the oscillator was still starting (< 500 us after wake).
   uint32_t earlyWrites() const { return earlyWrites_; }
   uint32_t prescaleWritesIgnored() const { return prescaleIgnored_; }
