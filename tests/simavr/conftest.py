@@ -4,8 +4,9 @@
   device models of firmware/lib/emu_i2c and emu_esc compiled in).
   Skipped when libsimavr's headers/library or libelf are missing.
 * `images`: input_slave / output_slave .elf from `pio run` with the unchanged
-  platformio.ini, built into a private build dir (build/simavr/pio) so that this suite
-  never races the firmware suite, which deletes .pio/build/<env> before its own build.
+  platformio.ini, built by cranecat.emu.firmware_simavr into a private build dir
+  (build/simavr/pio, with a stamp of the sources) so that this suite never races the
+  firmware suite, which deletes .pio/build/<env> before its own build.
   CC_SIMAVR_ELF_DIR=DIR uses DIR/<env>/program.elf (or firmware.elf) instead.
   Skipped, with the build output, when the images cannot be built.
 """
@@ -14,27 +15,17 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+from cranecat.emu import firmware_simavr
+from cranecat.emu.firmware_lib import FirmwareBuildError
 
 from .simavr_run import REPO, Simulator
 
 BUILD = REPO / "build" / "simavr"
 ENVS = ("input_slave", "output_slave")
-
-
-def _pio_env(build_dir: Path) -> dict[str, str]:
-    env = dict(os.environ)
-    venv_bin = str(Path(sys.executable).parent)
-    env["PATH"] = os.pathsep.join([venv_bin, str(REPO / ".venv" / "bin"), env.get("PATH", "")])
-    env.setdefault("PLATFORMIO_CORE_DIR", str(REPO / ".piocore"))
-    env["PLATFORMIO_BUILD_DIR"] = str(build_dir)
-    env["PLATFORMIO_DISABLE_UPGRADE_CHECK"] = "1"
-    env["PLATFORMIO_NO_ANSI"] = "1"
-    env["PLATFORMIO_SETTING_ENABLE_TELEMETRY"] = "No"
-    return env
 
 
 @pytest.fixture(scope="session")
@@ -71,25 +62,14 @@ def images() -> dict[str, Path]:
             else:
                 pytest.skip(f"CC_SIMAVR_ELF_DIR={given} has no {env}/program.elf")
         return found
-    build_dir = BUILD / "pio"
-    env = _pio_env(build_dir)
     if not shutil.which("avr-gcc"):
         pytest.skip("avr-gcc not installed: the .elf images cannot be built")
-    provision = REPO / "tools" / "pio-offline" / "provision.sh"
-    if provision.is_file() and os.environ.get("CRANECAT_PIO_OFFLINE", "1") != "0":
-        res = subprocess.run([str(provision)], cwd=REPO, env=env, capture_output=True, text=True,
-                             timeout=300)
-        if res.returncode != 0:
-            pytest.skip(f"offline PlatformIO provisioning failed, no images:\n{res.stderr[-1500:]}")
-    pio = shutil.which("pio", path=env["PATH"])
-    cmd = [pio] if pio else [sys.executable, "-m", "platformio"]
-    cmd += ["run"] + [a for e in ENVS for a in ("-e", e)]
-    res = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
-    elves = {e: build_dir / e / "program.elf" for e in ENVS}
-    if res.returncode != 0 or not all(p.is_file() for p in elves.values()):
-        pytest.skip("the firmware images cannot be built (pio run failed):\n"
-                    + (res.stdout + res.stderr)[-2500:])
-    return elves
+    try:
+        if firmware_simavr.images_status(list(ENVS)) is not None:
+            firmware_simavr.build_images(list(ENVS), echo=lambda _line: None)
+    except FirmwareBuildError as exc:
+        pytest.skip(f"the firmware images cannot be built: {exc}")
+    return {e: firmware_simavr.image_path(e) for e in ENVS}
 
 
 @pytest.fixture(scope="session")

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from cranecat.cli.main import CliError
 from cranecat.cli.summary import DEFAULT_MAX_BUS_ERRORS, print_summary
+from cranecat.emu.cli_args import FIRMWARE_BACKENDS
 from cranecat.hmi.station import add_arguments as add_station_arguments
 
 DEFAULT_OUT = Path("out/demo")
@@ -26,9 +27,10 @@ def register(subparsers, summary: str) -> None:
     p.add_argument("--period-ms", type=float, default=10.0, help="master cycle period (default 10 ms)")
     p.add_argument("--controller", choices=["cranecat", "seed"], default="cranecat")
     p.add_argument("--sim", action="store_true", help="skip the EtherCAT stack: in-process simulation only")
-    p.add_argument("--firmware", choices=["native"], default="native",
-                   help="how the slaves' firmware runs: native = its code built for the host (the only "
-                        "back end so far; `python -m cranecat.emu.firmware_lib` builds it)")
+    p.add_argument("--firmware", choices=list(FIRMWARE_BACKENDS), default="native",
+                   help="how the slaves' firmware runs: native = its code built for the host "
+                        "(`python -m cranecat.emu.firmware_lib` builds it); simavr = the .elf images in "
+                        "simavr (`python -m cranecat.emu.firmware_simavr` builds them; --sim stays native)")
     p.add_argument("--rt-priority", type=int, default=40, metavar="PRIO",
                    help="SCHED_FIFO priority of master (PRIO) and emulator (PRIO-1), default 40; 0 = normal")
     p.add_argument("--max-bus-errors", type=int, default=DEFAULT_MAX_BUS_ERRORS, metavar="N",
@@ -69,11 +71,11 @@ def run(args: argparse.Namespace) -> int:
     from .run import validate
 
     validate(args)
-    from cranecat.emu.firmware_lib import load
+    from cranecat.emu.firmware_slaves import load
     from cranecat.netns import namespace_support
     from cranecat.sim.runner import FIRMWARE_FILTER
 
-    load(FIRMWARE_FILTER[args.controller])   # a missing or stale firmware build: one line, the command
+    load(args.firmware, FIRMWARE_FILTER[args.controller])   # missing or stale: one line, the command
 
     if args.sim:
         return run_simulation(args, "--sim given")

@@ -106,6 +106,8 @@ class PlantSetup:
     params_path: str | None = None
     scenario: str | None = None
     controller: str = "cranecat"
+    #: How the firmware runs: "native" (built for the host) or "simavr" (the .elf images).
+    firmware: str = "native"
     #: Each firmware's diag serial port on a pseudo-terminal (cranecat.emu.diag_pty);
     #: `diag_link_dir` adds a stable symlink DIR/<slave key> to it.
     diag_pty: bool = True

@@ -6,9 +6,9 @@ import argparse
 from pathlib import Path
 
 
-# Firmware back ends of the plant application (the simavr one, running the .elf images, is
-# to come).
-FIRMWARE_BACKENDS = ("native",)
+# Firmware back ends of the plant application: the firmware's code built for the host, or
+# the real .elf images in simavr (cranecat.emu.firmware_slaves).
+FIRMWARE_BACKENDS = ("native", "simavr")
 
 
 class EmuStartError(CranecatError):
@@ -34,7 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "plant; loopback: echo without firmware)")
     parser.add_argument("--firmware", choices=FIRMWARE_BACKENDS, default="native",
                         help="how the firmware runs: native = its code built for the host "
-                             "(python -m cranecat.emu.firmware_lib builds it)")
+                             "(python -m cranecat.emu.firmware_lib builds it); simavr = the .elf "
+                             "images in simavr, one thread per AVR (python -m cranecat.emu.firmware_simavr "
+                             "builds them)")
     parser.add_argument("--al-mode", choices=("emulation", "strict"), default="emulation",
                         help="emulation: ESC device emulation like the EasyCAT; "
                              "strict: full AL state machine with AL codes")
@@ -68,9 +70,10 @@ def run(args: argparse.Namespace) -> int:
     if app == "plant":
         from cranecat.sim.runner import FIRMWARE_FILTER
 
-        from .firmware_lib import FirmwareBuildError, load
+        from .firmware_lib import FirmwareBuildError
+        from .firmware_slaves import load
         try:
-            load(FIRMWARE_FILTER[args.controller])      # a missing or stale build: say so now
+            load(args.firmware, FIRMWARE_FILTER[args.controller])   # missing or stale: say so now
         except FirmwareBuildError as exc:
             raise EmuStartError(str(exc)) from exc
     if args.eeprom_dir is not None:
@@ -78,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     if args.diag_link_dir is not None:
         args.diag_link_dir.mkdir(parents=True, exist_ok=True)
     setup = PlantSetup(seed=args.seed, params_path=args.plant_params, scenario=args.scenario,
-                       controller=args.controller, diag_pty=not args.no_diag_pty,
+                       controller=args.controller, firmware=args.firmware, diag_pty=not args.no_diag_pty,
                        diag_link_dir=str(args.diag_link_dir) if args.diag_link_dir else None)
     sii_paths = {"output_slave": args.sii_output, "input_slave": args.sii_input}
     if (args.box_script is not None or args.box_joystick) and args.segment != "crane":

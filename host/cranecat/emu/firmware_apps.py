@@ -1,6 +1,6 @@
 """The emulated slaves' applications are the firmware (host build) on the crane plant.
 
-Each slave's firmware runs on the Python ESC's memory (process RAM, AL status, SM watchdog
+Each slave's firmware (native: built for the host; simavr: the .elf) runs on the Python ESC's memory (process RAM, AL status, SM watchdog
 as SOEM sees them over the veth) through its own Lan9252 driver and the emu_esc SPI model.
 Every emulator step runs each firmware loop up to the step's time; the input slave's step
 first integrates the plant with the pulses the output slave's PCA9685 drives, then sets the
@@ -65,7 +65,7 @@ class _FirmwareApp:
         return self.diag.path if self.diag is not None else None
 
     def _boot(self, pdi) -> None:
-        self.slave = self.slave_class(self.world.variant, pdi.memory)
+        self.slave = self.slave_class(self.world.variant, pdi.memory, self.world.setup.firmware)
         self._prepare(self.slave)
         self._open_diag(self.slave)
         self.slave.begin()
@@ -89,11 +89,10 @@ class _FirmwareApp:
         pass
 
     def _publish(self, pdi) -> None:
-        writes = self.slave.pram_writes
+        writes, image = self.slave.inputs_image(pdi.memory, pdi.input_size)
         if writes != self._published:
             self._published = writes
-            size = pdi.input_size
-            pdi.write_inputs(bytes(pdi.memory[INPUTS_ADDR:INPUTS_ADDR + size]))
+            pdi.write_inputs(image)
 
     def close(self) -> None:
         if self.diag is not None:
@@ -143,7 +142,9 @@ class FirmwareOutputApp(_FirmwareApp):
         if self._memory is not None:
             status = self._tx.decode_fast(bytes(self._memory[INPUTS_ADDR:INPUTS_ADDR + self._tx.size]))["status"]
         iterations = self.slave.iterations if self.slave is not None else 0
-        return f"app=plant applied={ticks} status=0x{status:02x} firmware_iterations={iterations}"
+        firmware_s = self.slave.now_s if self.slave is not None else 0.0
+        return (f"app=plant backend={self.world.setup.firmware} applied={ticks} status=0x{status:02x}"
+                f" firmware_iterations={iterations} firmware_s={firmware_s:.3f}")
 
 
 class FirmwareInputApp(_FirmwareApp):
@@ -171,8 +172,11 @@ class FirmwareInputApp(_FirmwareApp):
     def summary(self) -> str:
         q = ",".join(f"{value:.4f}" for value in self.world.plant.q)
         iterations = self.slave.iterations if self.slave is not None else 0
-        return (f"app=plant firmware=input_slave/{self.world.variant} iterations={iterations} q={q}"
-                f" tilt_deg={self.world.plant.tilt_deg:.3f}")
+        firmware_s = self.slave.now_s if self.slave is not None else 0.0
+        return (f"app=plant backend={self.world.setup.firmware} firmware=input_slave/{self.world.variant}"
+                f" iterations={iterations} q={q}"
+                f" tilt_deg={self.world.plant.tilt_deg:.3f} firmware_s={firmware_s:.3f}"
+                f" plant_s={self.world.plant.t:.3f}")
 
 
 def firmware_applications(setup) -> dict:

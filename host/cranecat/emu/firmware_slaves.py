@@ -1,9 +1,13 @@
-"""The two slaves' firmware (host build, cranecat.emu.firmware_lib) and the plant around it.
+"""The two slaves' firmware and the plant around it.
 
-`FirmwareInputSlave` / `FirmwareOutputSlave` wrap one firmware instance each: its virtual
-clock, its emulated I2C devices and its LAN9252 PDI model. The PDI either works on an ESC
-memory the caller owns (the emulated EtherCAT segment: the Python ESC's memory that SOEM
-reads and writes) or on its own, with the host as an ideal master (`cranecat sim`).
+`FirmwareInputSlave` / `FirmwareOutputSlave` wrap one firmware instance each: its clock,
+its emulated I2C devices and its LAN9252 PDI model. Two back ends behind one C ABI:
+`native`, the firmware's code built for the host (cranecat.emu.firmware_lib, a virtual
+clock that only the loop advances), and `simavr`, the real .elf in simavr
+(cranecat.emu.firmware_simavr, a board thread per AVR that chases the time it is given).
+The PDI either works on an ESC memory the caller owns (the emulated EtherCAT segment: the
+Python ESC's memory that SOEM reads and writes) or on its own, with the host as an ideal
+master (`cranecat sim`, native only).
 
 `FirmwareCrane` is the whole crane for `cranecat sim`: plant, sensor physics and both
 firmwares on one virtual clock, advanced in 1 ms plant steps.
@@ -12,8 +16,9 @@ from __future__ import annotations
 
 import ctypes
 
-from . import firmware_lib
+from . import firmware_lib, firmware_simavr
 
+BACKENDS = ("native", "simavr")
 INPUT, OUTPUT = 0, 1
 AL_SAFEOP, AL_OP = 4, 8
 SM_WATCHDOG_US = 100_000          # the ESC's power-on SM watchdog (2498 / 1000 -> 100 ms)
@@ -42,12 +47,25 @@ def _ns(t_s: float) -> int:
     return max(0, int(round(t_s * 1e9)))
 
 
+def load(backend: str, variant: str):
+    """The ccs_* library of a back end (FirmwareBuildError: missing, stale, not installed)."""
+    if backend == "simavr":
+        return firmware_simavr.load(variant)
+    if backend != "native":
+        raise ValueError(f"firmware back end must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    return firmware_lib.load(variant)
+
+
 class FirmwareSlave:
     kind = INPUT
 
-    def __init__(self, variant: str = "complementary", esc_memory: bytearray | None = None):
-        self.lib = lib = firmware_lib.load(variant)
+    def __init__(self, variant: str = "complementary", esc_memory: bytearray | None = None,
+                 backend: str = "native"):
+        self.lib = lib = load(backend, variant)
         self.variant = variant
+        self.backend = backend
+        if backend == "simavr" and esc_memory is None:
+            raise ValueError("the simavr back end runs on an emulated segment's ESC memory (no ideal master)")
         self.handle = lib.ccs_create(self.kind)
         if not self.handle:
             raise MemoryError("firmware host build: cannot create a slave")
@@ -67,6 +85,12 @@ class FirmwareSlave:
         self._started = False
 
     def begin(self) -> None:
+        if self.backend == "simavr":
+            env = (firmware_simavr.INPUT_ENVS[self.variant] if self.kind == INPUT
+                   else firmware_simavr.OUTPUT_ENV)
+            err = ctypes.create_string_buffer(256)
+            if not self.lib.ccs_load_elf(self.handle, str(firmware_simavr.image_path(env)).encode(), err, 256):
+                raise firmware_lib.FirmwareBuildError(f"simavr: {err.value.decode(errors='replace')}")
         self.lib.ccs_begin(self.handle)
         self._started = True
 
@@ -108,6 +132,15 @@ class FirmwareSlave:
     def pram_writes(self) -> int:
         return self.lib.ccs_pram_writes(self.handle)
 
+    def inputs_image(self, memory: bytearray, size: int) -> tuple[int, bytes]:
+        """(a count that moves with every new image, the image the firmware last wrote to
+        its input SyncManager area). simavr's AVR runs beside the caller: only a completed
+        process RAM write is handed over, never one the AVR is in the middle of."""
+        if self.backend == "simavr":
+            count = self.lib.ccs_inputs_image(self.handle, self._tx_buf, self.tx_size)
+            return count, bytes(self._tx_buf)[:size]
+        return self.pram_writes, bytes(memory[INPUTS_ADDR:INPUTS_ADDR + size])
+
     # ideal master (own ESC memory only)
     def master_write(self, data: bytes) -> None:
         self.lib.ccs_master_write_outputs(self.handle, data, len(data))
@@ -134,9 +167,10 @@ class FirmwareSlave:
 class FirmwareInputSlave(FirmwareSlave):
     kind = INPUT
 
-    def __init__(self, variant: str = "complementary", esc_memory: bytearray | None = None):
-        super().__init__(variant, esc_memory)
-        if variant in SEED_PACED_VARIANTS:
+    def __init__(self, variant: str = "complementary", esc_memory: bytearray | None = None,
+                 backend: str = "native"):
+        super().__init__(variant, esc_memory, backend)
+        if variant in SEED_PACED_VARIANTS and backend == "native":
             self.lib.ccs_set_set_overhead_us(self.handle, int(SEED_PRINT_S * 1e6))
         self._raw = (ctypes.c_uint16 * 3)()
         self._accel = (ctypes.c_float * 3)()
@@ -164,8 +198,9 @@ class FirmwareInputSlave(FirmwareSlave):
 class FirmwareOutputSlave(FirmwareSlave):
     kind = OUTPUT
 
-    def __init__(self, variant: str = "complementary", esc_memory: bytearray | None = None):
-        super().__init__(variant, esc_memory)
+    def __init__(self, variant: str = "complementary", esc_memory: bytearray | None = None,
+                 backend: str = "native"):
+        super().__init__(variant, esc_memory, backend)
         self._ticks = (ctypes.c_uint16 * 6)()
         self._first = self.lib.ccs_output_first_channel()
 
