@@ -142,6 +142,9 @@ void publish(Handle* h, std::vector<uint8_t>& uart) {
   uart.clear();
 }
 
+// The first cycle at or after t_ns: a board that reached it has reached t_ns.
+uint64_t cycleOf(uint64_t ns) { return (ns * g_freq + 999999999ull) / 1000000000ull; }
+
 void boardThread(Handle* h, std::string mcu, std::string elf, std::string i2c) {
   Exchange& x = h->x;
   std::vector<uint8_t> uart;
@@ -180,11 +183,9 @@ void boardThread(Handle* h, std::string mcu, std::string elf, std::string i2c) {
       publish(h, uart);
       x.wake.notify_all();
       const uint64_t cycle = g_avr->cycle;
-      x.wake.wait(lock, [&] {
-        return x.stop || (x.started && x.targetNs * g_freq / 1000000000ull > cycle);
-      });
+      x.wake.wait(lock, [&] { return x.stop || (x.started && cycleOf(x.targetNs) > cycle); });
       if (x.stop) break;
-      targetCycle = x.targetNs * g_freq / 1000000000ull;
+      targetCycle = cycleOf(x.targetNs);
     }
     const uint64_t end = std::min(targetCycle, g_avr->cycle + slice);
     while (g_avr->cycle < end) {

@@ -1,11 +1,13 @@
-"""The emulated slaves' applications are the firmware (host build) on the crane plant.
+"""The emulated slaves' applications are the firmware on the crane plant.
 
-Each slave's firmware (native: built for the host; simavr: the .elf) runs on the Python ESC's memory (process RAM, AL status, SM watchdog
-as SOEM sees them over the veth) through its own Lan9252 driver and the emu_esc SPI model.
-Every emulator step runs each firmware loop up to the step's time; the input slave's step
-first integrates the plant with the pulses the output slave's PCA9685 drives, then sets the
-sensors from the plant. What a firmware wrote into its input SyncManager area is handed to
-the ESC's SyncManager, as the LAN9252 does at the end of a PDI write.
+Each slave's firmware (back end `native`: its code built for the host; `simavr`: the .elf
+image in simavr) runs on the Python ESC's memory (process RAM, AL status, SM watchdog as
+SOEM sees them over the veth) through its own Lan9252 driver and the emu_esc SPI model.
+Every emulator step runs each firmware loop up to the step's time (simavr: lets its AVR
+thread run towards it); the input slave's step first integrates the plant with the pulses
+the output slave's PCA9685 drives, then sets the sensors from the plant. What a firmware
+wrote into its input SyncManager area is handed to the ESC's SyncManager, as the LAN9252
+does at the end of a PDI write.
 """
 from __future__ import annotations
 

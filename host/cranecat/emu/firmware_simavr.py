@@ -204,7 +204,7 @@ def load(variant: str = "complementary") -> ctypes.CDLL:
         _declare(lib)
         if lib.ccs_abi_version() != ABI_VERSION:
             raise FirmwareBuildError(f"simavr back end has ABI {lib.ccs_abi_version()}, expected {ABI_VERSION}: "
-                                     f"run `{LIB_BUILD_COMMAND}`")
+                                     f"run `{BUILD_COMMAND}`")
         _loaded = lib
     return _loaded
 
