@@ -17,7 +17,7 @@
 #include "emu_bus.h"
 #include "emu_devices.h"
 #include "emu_esc.h"
-#include "host_nv.h"
+#include "backend_common.h"
 #include "input_app.h"
 #include "lan9252.h"
 #include "nv_store.h"
@@ -212,12 +212,7 @@ CCS_API int ccs_abi_version() { return kAbiVersion; }
 
 CCS_API const char* ccs_tilt_filter() { return CC_TILT_FILTER_NAME; }
 
-CCS_API uint32_t ccs_pdo_sizes(int kind) {
-  // rx (master -> slave) in the low half, tx in the high half
-  if (kind == 0)
-    return (uint32_t)sizeof(cc_input_slave_rx_t) | (uint32_t)sizeof(cc_input_slave_tx_t) << 16;
-  return (uint32_t)sizeof(cc_output_slave_rx_t) | (uint32_t)sizeof(cc_output_slave_tx_t) << 16;
-}
+CCS_API uint32_t ccs_pdo_sizes(int kind) { return hostsim::pdoSizes(kind); }
 
 CCS_API Handle* ccs_create(int kind) {
   if (kind != 0 && kind != 1) return 0;

@@ -20,8 +20,7 @@
 
 #include <avr_eeprom.h>
 
-#include "cranecat_pdo.h"
-#include "host_nv.h"
+#include "backend_common.h"
 #include "output_app.h"
 
 #define CCS_API extern "C" __attribute__((visibility("default")))
@@ -207,11 +206,7 @@ void boardThread(Handle* h, std::string mcu, std::string elf, std::string i2c) {
 
 CCS_API int ccs_abi_version() { return kAbiVersion; }
 
-CCS_API uint32_t ccs_pdo_sizes(int kind) {
-  if (kind == 0)
-    return (uint32_t)sizeof(cc_input_slave_rx_t) | (uint32_t)sizeof(cc_input_slave_tx_t) << 16;
-  return (uint32_t)sizeof(cc_output_slave_rx_t) | (uint32_t)sizeof(cc_output_slave_tx_t) << 16;
-}
+CCS_API uint32_t ccs_pdo_sizes(int kind) { return hostsim::pdoSizes(kind); }
 
 CCS_API Handle* ccs_create(int kind) {
   if (kind != 0 && kind != 1) return 0;

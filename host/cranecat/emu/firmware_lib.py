@@ -143,40 +143,51 @@ def load(variant: str = "complementary") -> ctypes.CDLL:
     return lib
 
 
-def _declare(lib: ctypes.CDLL) -> None:
-    c = ctypes
-    p, u8p, u16p = c.c_void_p, c.POINTER(c.c_uint8), c.POINTER(c.c_uint16)
-    table = {
-        "ccs_abi_version": ([], c.c_int),
-        "ccs_tilt_filter": ([], c.c_char_p),
-        "ccs_pdo_sizes": ([c.c_int], c.c_uint32),
-        "ccs_create": ([c.c_int], p),
-        "ccs_destroy": ([p], None),
-        "ccs_attach_esc_memory": ([p, c.c_void_p, c.c_uint32], None),
-        "ccs_store_zero": ([p, c.POINTER(c.c_int32)], c.c_int),
-        "ccs_begin": ([p], None),
-        "ccs_enable_diag": ([p], None),
-        "ccs_diag_read": ([p, u8p, c.c_uint32], c.c_uint32),
-        "ccs_diag_write": ([p, c.c_char_p, c.c_uint32], c.c_uint32),
-        "ccs_now_ns": ([p], c.c_uint64),
-        "ccs_run_until_ns": ([p, c.c_uint64], c.c_uint32),
-        "ccs_stall_until_ns": ([p, c.c_uint64], None),
-        "ccs_master_set_al": ([p, c.c_uint8, c.c_uint32], None),
-        "ccs_master_write_outputs": ([p, c.c_char_p, c.c_uint16], None),
-        "ccs_master_read_inputs": ([p, u8p, c.c_uint16], None),
-        "ccs_pram_writes": ([p], c.c_uint32),
-        "ccs_set_inputs": ([p, u16p, c.c_uint16, c.POINTER(c.c_float), c.POINTER(c.c_float)], None),
-        "ccs_set_tof_measurement_us": ([p, c.c_uint32], None),
-        "ccs_set_set_overhead_us": ([p, c.c_uint32], None),
-        "ccs_pca_ticks": ([p, c.c_uint8, c.c_uint8, u16p], c.c_int),
-        "ccs_output_first_channel": ([], c.c_uint8),
-        "ccs_heartbeat_timeout_us": ([], c.c_uint32),
-        "ccs_set_fault": ([p, c.c_int, c.c_int, c.c_int], c.c_int),
-    }
+_c = ctypes
+_p, _u8p, _u16p = _c.c_void_p, _c.POINTER(_c.c_uint8), _c.POINTER(_c.c_uint16)
+# The ccs_* functions both back ends have (the simavr one: cranecat.emu.firmware_simavr):
+# name -> (argument types, result type).
+SHARED_ABI = {
+    "ccs_abi_version": ([], _c.c_int),
+    "ccs_pdo_sizes": ([_c.c_int], _c.c_uint32),
+    "ccs_create": ([_c.c_int], _p),
+    "ccs_destroy": ([_p], None),
+    "ccs_attach_esc_memory": ([_p, _c.c_void_p, _c.c_uint32], None),
+    "ccs_store_zero": ([_p, _c.POINTER(_c.c_int32)], _c.c_int),
+    "ccs_begin": ([_p], None),
+    "ccs_enable_diag": ([_p], None),
+    "ccs_diag_read": ([_p, _u8p, _c.c_uint32], _c.c_uint32),
+    "ccs_diag_write": ([_p, _c.c_char_p, _c.c_uint32], _c.c_uint32),
+    "ccs_now_ns": ([_p], _c.c_uint64),
+    "ccs_run_until_ns": ([_p, _c.c_uint64], _c.c_uint32),
+    "ccs_pram_writes": ([_p], _c.c_uint32),
+    "ccs_set_inputs": ([_p, _u16p, _c.c_uint16, _c.POINTER(_c.c_float), _c.POINTER(_c.c_float)], None),
+    "ccs_set_tof_measurement_us": ([_p, _c.c_uint32], None),
+    "ccs_pca_ticks": ([_p, _c.c_uint8, _c.c_uint8, _u16p], _c.c_int),
+    "ccs_output_first_channel": ([], _c.c_uint8),
+    "ccs_set_fault": ([_p, _c.c_int, _c.c_int, _c.c_int], _c.c_int),
+}
+# Only the host build: its virtual clock, the ideal master, the app's own constants.
+HOST_BUILD_ABI = {
+    "ccs_tilt_filter": ([], _c.c_char_p),
+    "ccs_stall_until_ns": ([_p, _c.c_uint64], None),
+    "ccs_master_set_al": ([_p, _c.c_uint8, _c.c_uint32], None),
+    "ccs_master_write_outputs": ([_p, _c.c_char_p, _c.c_uint16], None),
+    "ccs_master_read_inputs": ([_p, _u8p, _c.c_uint16], None),
+    "ccs_set_set_overhead_us": ([_p, _c.c_uint32], None),
+    "ccs_heartbeat_timeout_us": ([], _c.c_uint32),
+}
+
+
+def declare(lib: ctypes.CDLL, table: dict) -> None:
     for name, (args, result) in table.items():
         fn = getattr(lib, name)
         fn.argtypes = args
         fn.restype = result
+
+
+def _declare(lib: ctypes.CDLL) -> None:
+    declare(lib, {**SHARED_ABI, **HOST_BUILD_ABI})
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from cranecat import REPO_ROOT
 
-from .firmware_lib import FirmwareBuildError
+from .firmware_lib import SHARED_ABI, FirmwareBuildError, declare
 
 BUILD = REPO_ROOT / "build" / "simavr"
 LIBRARY = BUILD / "libcc_simavr.so"
@@ -210,36 +210,12 @@ def load(variant: str = "complementary") -> ctypes.CDLL:
 
 
 def _declare(lib: ctypes.CDLL) -> None:
-    c = ctypes
-    p, u8p, u16p = c.c_void_p, c.POINTER(c.c_uint8), c.POINTER(c.c_uint16)
-    table = {
-        "ccs_abi_version": ([], c.c_int),
-        "ccs_pdo_sizes": ([c.c_int], c.c_uint32),
-        "ccs_create": ([c.c_int], p),
-        "ccs_destroy": ([p], None),
-        "ccs_attach_esc_memory": ([p, c.c_void_p, c.c_uint32], None),
-        "ccs_store_zero": ([p, c.POINTER(c.c_int32)], c.c_int),
-        "ccs_load_elf": ([p, c.c_char_p, c.c_char_p, c.c_uint32], c.c_int),
-        "ccs_begin": ([p], None),
-        "ccs_enable_diag": ([p], None),
-        "ccs_diag_read": ([p, u8p, c.c_uint32], c.c_uint32),
-        "ccs_diag_write": ([p, c.c_char_p, c.c_uint32], c.c_uint32),
-        "ccs_now_ns": ([p], c.c_uint64),
-        "ccs_run_until_ns": ([p, c.c_uint64], c.c_uint32),
-        "ccs_wait_ns": ([p, c.c_uint64], c.c_int),
-        "ccs_error": ([p], c.c_char_p),
-        "ccs_pram_writes": ([p], c.c_uint32),
-        "ccs_inputs_image": ([p, u8p, c.c_uint16], c.c_uint32),
-        "ccs_set_inputs": ([p, u16p, c.c_uint16, c.POINTER(c.c_float), c.POINTER(c.c_float)], None),
-        "ccs_set_tof_measurement_us": ([p, c.c_uint32], None),
-        "ccs_pca_ticks": ([p, c.c_uint8, c.c_uint8, u16p], c.c_int),
-        "ccs_output_first_channel": ([], c.c_uint8),
-        "ccs_set_fault": ([p, c.c_int, c.c_int, c.c_int], c.c_int),
-    }
-    for name, (args, result) in table.items():
-        fn = getattr(lib, name)
-        fn.argtypes = args
-        fn.restype = result
+    c, p = ctypes, ctypes.c_void_p
+    declare(lib, {**SHARED_ABI,
+                  "ccs_load_elf": ([p, c.c_char_p, c.c_char_p, c.c_uint32], c.c_int),
+                  "ccs_wait_ns": ([p, c.c_uint64], c.c_int),
+                  "ccs_error": ([p], c.c_char_p),
+                  "ccs_inputs_image": ([p, c.POINTER(c.c_uint8), c.c_uint16], c.c_uint32)})
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -249,18 +225,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--variant", choices=sorted(INPUT_ENVS), default="complementary",
                         help="input-slave build (complementary = cranecat, ma32 = seed comparison)")
     args = parser.parse_args(argv)
+    action = check if args.check else build
     try:
-        if args.check:
-            check(args.variant)
-            print("simavr back end up to date")
-        else:
-            build(args.variant)
-            print(f"simavr back end ready: {_shown(BUILD)}/")
+        action(args.variant)
     except FirmwareBuildError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    print("simavr back end up to date" if args.check else f"simavr back end ready: {_shown(BUILD)}/")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

@@ -1,14 +1,24 @@
-// The input slave's EEPROM for the host-side back ends (host build, simavr): an erased
-// 4 KB NvStore in RAM, and the encoder zero record written into it with the firmware's
-// own ZeroStore, as a calibrated crane carries it.
+// What both back ends of the emulator's ccs_* C ABI share (the host build,
+// firmware/hostsim/hostsim.cpp, and simavr, tools/simavr/cc_simavr_lib.cpp): the PDO sizes
+// of a slave kind, and the input slave's EEPROM: an erased 4 KB NvStore in RAM with the
+// encoder zero record written into it by the firmware's own ZeroStore, as a calibrated
+// crane carries it.
 #pragma once
 #include <stdint.h>
 #include <string.h>
 
+#include "cranecat_pdo.h"
 #include "nv_store.h"
 #include "zero_store.h"
 
 namespace hostsim {
+
+// rx (master -> slave) size in the low half, tx in the high half; kind 0 = input slave.
+inline uint32_t pdoSizes(int kind) {
+  if (kind == 0)
+    return (uint32_t)sizeof(cc_input_slave_rx_t) | (uint32_t)sizeof(cc_input_slave_tx_t) << 16;
+  return (uint32_t)sizeof(cc_output_slave_rx_t) | (uint32_t)sizeof(cc_output_slave_tx_t) << 16;
+}
 
 class RamNv : public cc::NvStore {
  public:
