@@ -1082,32 +1082,40 @@ static void board_setup(const char* mcu, const char* elf, int esc_mode, unsigned
   boot_install();
 }
 
-/* One avr_run() step and what the harness does between steps; NULL, or why the run ended. */
-static const char* board_step(void) {
+/* Run the core up to end_cycle, one avr_run() step at a time with what the harness does
+   between steps; NULL when there, else why the run ended early. One call per stretch keeps
+   the thread_local state's addresses out of the per-instruction path. */
+static const char* board_run(uint64_t end_cycle, double wall_limit_s) {
   avr_t* const avr = g_avr;
-  const uint32_t pc = avr->pc;
-  if (avr->state == cpu_Running && pc + 1 < avr->flashend + 1u && avr->flash[pc] == 0xA8 &&
-      avr->flash[pc + 1] == 0x95)
-    note_wdr(pc);
-  if (g_loop_stats && avr->cycle >= g_prof_next) {
-    g_prof_ring[g_prof_n++ % PROF_RING] = pc;
-    g_prof_next = avr->cycle + PROF_PERIOD;
-  }
-  const int st = avr_run(avr);
-  if (st == cpu_Done || st == cpu_Crashed) return st == cpu_Done ? "done" : "crashed";
-  if (avr->pc == 0 && avr->cycle > 0) {
-    if (g_resets < MAX_RESETS) g_reset_cycle[g_resets] = avr->cycle;
-    ++g_resets;
-    boot_handover();
-  }
-  while (g_ev_pos < g_ev_len && avr->cycle >= g_ev[g_ev_pos].cycle)
-    run_action(g_ev[g_ev_pos++].action);
-  while (g_rx_pos < g_rx_len && avr->cycle >= g_rx[g_rx_pos].cycle)
-    avr_raise_irq(g_uart_in, g_rx[g_rx_pos++].byte);
-  if (g_lan.hb_on && avr->cycle >= g_lan.hb_next) {
-    core_put(g_lan.hb_addr, 2, (core_get(g_lan.hb_addr, 2) + 1u) & 0xFFFFu);
-    g_lan.hb_next += g_lan.hb_period;
-    ++g_lan.hb_count;
+  const double t0 = wall_limit_s > 0 ? now_wall() : 0.0;
+  uint64_t steps = 0;
+  while (avr->cycle < end_cycle) {
+    const uint32_t pc = avr->pc;
+    if (avr->state == cpu_Running && pc + 1 < avr->flashend + 1u && avr->flash[pc] == 0xA8 &&
+        avr->flash[pc + 1] == 0x95)
+      note_wdr(pc);
+    if (g_loop_stats && avr->cycle >= g_prof_next) {
+      g_prof_ring[g_prof_n++ % PROF_RING] = pc;
+      g_prof_next = avr->cycle + PROF_PERIOD;
+    }
+    const int st = avr_run(avr);
+    if (st == cpu_Done || st == cpu_Crashed) return st == cpu_Done ? "done" : "crashed";
+    if (avr->pc == 0 && avr->cycle > 0) {
+      if (g_resets < MAX_RESETS) g_reset_cycle[g_resets] = avr->cycle;
+      ++g_resets;
+      boot_handover();
+    }
+    while (g_ev_pos < g_ev_len && avr->cycle >= g_ev[g_ev_pos].cycle)
+      run_action(g_ev[g_ev_pos++].action);
+    while (g_rx_pos < g_rx_len && avr->cycle >= g_rx[g_rx_pos].cycle)
+      avr_raise_irq(g_uart_in, g_rx[g_rx_pos++].byte);
+    if (g_lan.hb_on && avr->cycle >= g_lan.hb_next) {
+      core_put(g_lan.hb_addr, 2, (core_get(g_lan.hb_addr, 2) + 1u) & 0xFFFFu);
+      g_lan.hb_next += g_lan.hb_period;
+      ++g_lan.hb_count;
+    }
+    if (wall_limit_s > 0 && (++steps & 0xFFFFF) == 0 && now_wall() - t0 > wall_limit_s)
+      return "wall-limit";
   }
   return 0;
 }
@@ -1218,19 +1226,8 @@ int main(int argc, char** argv) {
   core_put(0x0440, 2, wd0 ? 1u : 0u);
   const uint64_t end = (uint64_t)(ms * (double)g_freq / 1000.0);
   const double t0 = now_wall();
-  const char* stop = "time";
-  uint64_t steps = 0;
-  while (g_avr->cycle < end) {
-    const char* why = board_step();
-    if (why) {
-      stop = why;
-      break;
-    }
-    if (wall_limit > 0 && (++steps & 0xFFFFF) == 0 && now_wall() - t0 > wall_limit) {
-      stop = "wall-limit";
-      break;
-    }
-  }
+  const char* why = board_run(end, wall_limit);
+  const char* stop = why ? why : "time";
   const double wall = now_wall() - t0;
   fflush(g_uart_out);
 

@@ -18,6 +18,12 @@
 #include <mutex>
 #include <thread>
 
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <avr_eeprom.h>
 
 #include "backend_common.h"
@@ -29,6 +35,7 @@ namespace {
 
 const int kAbiVersion = 1;
 const uint32_t kSliceUs = 250;  // simulated time between two exchanges with the caller
+const int kBoardNice = 5;
 
 struct Fault {
   int which, fault, on;
@@ -144,8 +151,19 @@ void publish(Handle* h, std::vector<uint8_t>& uart) {
 // The first cycle at or after t_ns: a board that reached it has reached t_ns.
 uint64_t cycleOf(uint64_t ns) { return (ns * g_freq + 999999999ull) / 1000000000ull; }
 
+// A board thread never competes with the emulator's frame handling: whatever scheduling the
+// creating thread has (cranecat-emu runs SCHED_FIFO), an AVR runs at normal priority, niced,
+// and lags wall-clock time rather than delay a frame.
+void demote() {
+  sched_param sp;
+  sp.sched_priority = 0;
+  pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+  setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), kBoardNice);
+}
+
 void boardThread(Handle* h, std::string mcu, std::string elf, std::string i2c) {
   Exchange& x = h->x;
+  demote();
   std::vector<uint8_t> uart;
   try {
     g_loop_stats = 0;
@@ -186,15 +204,12 @@ void boardThread(Handle* h, std::string mcu, std::string elf, std::string i2c) {
       if (x.stop) break;
       targetCycle = cycleOf(x.targetNs);
     }
-    const uint64_t end = std::min(targetCycle, g_avr->cycle + slice);
-    while (g_avr->cycle < end) {
-      const char* why = board_step();
-      if (why) {  // the core stopped (crash): say so, keep time moving for the caller
-        std::lock_guard<std::mutex> lock(x.mu);
-        snprintf(x.error, sizeof x.error, "simavr: the AVR stopped (%s)", why);
-        x.stop = true;
-        break;
-      }
+    const char* why = board_run(std::min(targetCycle, g_avr->cycle + slice), 0);
+    if (why) {  // the core stopped (crash): say so and end the thread
+      std::lock_guard<std::mutex> lock(x.mu);
+      snprintf(x.error, sizeof x.error, "simavr: the AVR stopped (%s)", why);
+      x.stop = true;
+      x.wake.notify_all();
     }
   }
   avr_terminate(g_avr);
