@@ -7,29 +7,21 @@
  * - UART0 TX is written byte for byte to --uart (default: stdout; libsimavr's own
  *   console prints are moved to stderr so stdout carries only the firmware's bytes);
  *   --uart-times FILE gets the simulated ms of every '$' (line start), one a line.
- * - I2C: by default nothing attached, every address NACKs. --i2c LIST attaches slave
- *   models to simavr's TWI irqs (LIST: pca9685, tca9548a, as5600, mpu9250, comma separated):
- *     pca9685  0x40: MODE1 (SLEEP, AI, RESTART semantics), MODE2, PRESCALE (taken only in
- *              SLEEP), LEDn_ON/OFF_L/H with auto-increment, ALL_LED; power-on values;
- *              register write counts and a time log of channel / MODE1 / PRESCALE changes
- *     tca9548a 0x70: control register = channel mask, active after STOP
- *     as5600   three at 0x36 behind mux channels 1..3 (implies tca9548a): STATUS 0x0B (MD),
- *              RAW ANGLE 0x0C/0D, ANGLE 0x0E/0F, AGC 0x1A, MAGNITUDE 0x1B/1C; reads started
- *              at 0x0C/0x0E/0x1B leave the pointer there (datasheet)
- *     mpu9250  0x68: WHO_AM_I 0x71, PWR_MGMT_1 (H_RESET), config registers, ACCEL/TEMP/GYRO
- *              burst from 0x3B with settable values
- *     vl53l0x  0x29: paged registers, model ID, SPAD NVM, single-shot calibrations and
- *              back-to-back ranging (a range every 33 ms), settable distance
+ * - I2C: by default nothing attached, every address NACKs. --i2c LIST attaches the
+ *   project's device models (firmware/lib/emu_i2c, the ones the native tests use) to
+ *   simavr's TWI irqs through an emu::EmuBus driven byte by byte (LIST: pca9685, tca9548a,
+ *   as5600, mpu9250, vl53l0x, comma separated):
+ *     pca9685  0x40 (EmuPca9685): register write counts and the register change log
+ *     tca9548a 0x70 (EmuTca9548a)
+ *     as5600   three at 0x36 behind mux channels 1..3 (implies tca9548a; EmuAs5600)
+ *     mpu9250  0x68 (EmuMpu9250)
+ *     vl53l0x  0x29 (EmuVl53l0x): a range every timing budget the firmware programs
  *   Address attempts (and acknowledgements) are counted per 7-bit address.
  * - SPI: --esc none   no chip: every byte reads 0x00,
  *        --esc ff     MISO stuck high (every byte reads 0xFF),
- *        --esc lan9252 minimal LAN9252 PDI model behind CS (D9; Mega PH6, Uno PB1):
- *          SPI READ 0x03 / WRITE 0x02 with a 16-bit byte address, auto-increment;
- *          ID_REV 0x50, BYTE_TEST 0x64, HW_CFG 0x74 (READY bit 27), RESET_CTL 0x1F8
- *          (digital reset, BYTE_TEST/READY come back after --ready-us), CSR indirect
- *          access 0x300/0x304 to the ESC core (AL status 0x130, AL status code 0x134,
- *          PD watchdog status 0x440, process RAM 0x1000..), process RAM read/write via
- *          0x308/0x30C, 0x310/0x314 and the FIFO ports 0x000..0x01F / 0x020..0x03F.
+ *        --esc lan9252 the LAN9252 PDI model (firmware/lib/emu_esc, emu::EmuEsc) behind
+ *          CS (D9; Mega PH6, Uno PB1) on the harness's ESC core memory; ready at
+ *          power-on, after a RESET_CTL digital reset only after --ready-us.
  *        A master transfer completes after --spi-cycles (16 = 8 MHz) instead of
  *        simavr 1.6's fixed 100 us per byte (--slow-spi keeps simavr's timing).
  * - TWI: simavr 1.6 reports SLA+W with data-phase codes (NACK 0x30, ACK 0x28) and never
@@ -1132,7 +1124,7 @@ static void usage(void) {
           "                 [--twi-timing real|simavr] [--boot none|optiboot|optiboot44|stk500v2]\n"
           "                 [--i2c pca9685,tca9548a,as5600,mpu9250,vl53l0x]\n"
           "                 [--wall-limit S] [-v] firmware.elf\n"
-          "see the header of tools/simavr/cc_simavr.c for the actions\n");
+          "see the header of tools/simavr/cc_simavr.cpp for the actions\n");
   exit(2);
 }
 
