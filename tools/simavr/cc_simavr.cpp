@@ -435,7 +435,8 @@ static void scl_action(const char* v) {
 
 static void i2c_enable(const char* list) {
   char* s = strdup(list);
-  for (char* tok = strtok(s, ","); tok; tok = strtok(0, ",")) {
+  char* save = 0;
+  for (char* tok = strtok_r(s, ",", &save); tok; tok = strtok_r(0, ",", &save)) {
     if (!strcmp(tok, "pca9685")) {
       g_pca_on = 1;
     } else if (!strcmp(tok, "tca9548a")) {

@@ -91,8 +91,8 @@ class _FirmwareApp:
         pass
 
     def _publish(self, pdi) -> None:
-        writes, image = self.slave.inputs_image(pdi.memory, pdi.input_size)
-        if writes != self._published:
+        writes, image = self.slave.inputs_image(pdi.memory, pdi.input_size, self._published)
+        if image is not None:
             self._published = writes
             pdi.write_inputs(image)
 

@@ -132,14 +132,16 @@ class FirmwareSlave:
     def pram_writes(self) -> int:
         return self.lib.ccs_pram_writes(self.handle)
 
-    def inputs_image(self, memory: bytearray, size: int) -> tuple[int, bytes]:
+    def inputs_image(self, memory: bytearray, size: int, seen: int) -> tuple[int, bytes | None]:
         """(a count that moves with every new image, the image the firmware last wrote to
-        its input SyncManager area). simavr's AVR runs beside the caller: only a completed
-        process RAM write is handed over, never one the AVR is in the middle of."""
+        its input SyncManager area or None while the count is still `seen`). simavr's AVR
+        runs beside the caller: only a completed process RAM write is handed over, never
+        one the AVR is in the middle of."""
         if self.backend == "simavr":
             count = self.lib.ccs_inputs_image(self.handle, self._tx_buf, self.tx_size)
-            return count, bytes(self._tx_buf)[:size]
-        return self.pram_writes, bytes(memory[INPUTS_ADDR:INPUTS_ADDR + size])
+            return count, (bytes(self._tx_buf)[:size] if count != seen else None)
+        count = self.pram_writes
+        return count, (bytes(memory[INPUTS_ADDR:INPUTS_ADDR + size]) if count != seen else None)
 
     # ideal master (own ESC memory only)
     def master_write(self, data: bytes) -> None:
