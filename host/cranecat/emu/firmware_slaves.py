@@ -121,7 +121,10 @@ class FirmwareSlave:
         return n
 
     def stall_until(self, t_s: float) -> None:
-        """Time passes, the loop does not run (a hung MCU)."""
+        """Time passes, the loop does not run (a hung MCU; the host build's virtual clock only)."""
+        if self.backend == "simavr":
+            raise ValueError("the 'frozen' fault (a hung MCU) needs --firmware native: a real AVR in simavr "
+                             "cannot stop its loop")
         self.lib.ccs_stall_until_ns(self.handle, _ns(t_s))
 
     @property
