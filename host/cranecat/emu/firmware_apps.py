@@ -32,7 +32,11 @@ class PlantWorld:
         tilt = self.scenario.tilt if self.scenario is not None else None
         self.plant = CranePlant(PlantParams.load(setup.params_path), seed=setup.seed, tilt=tilt)
         self.variant = FIRMWARE_FILTER[setup.controller]
-        self.drive = PlantDrive(self.plant, self.scenario.faults if self.scenario is not None else ())
+        faults = self.scenario.faults if self.scenario is not None else ()
+        if setup.firmware == "simavr" and any(name == "frozen" for name, _start, _end in faults):
+            raise ValueError(f"scenario {setup.scenario!r} hangs the input MCU ('frozen'): that needs "
+                             "--firmware native")
+        self.drive = PlantDrive(self.plant, faults)
         self.ticks = [0] * 6            # the output slave's PCA9685 pulses (0 = none)
         self._t = 0.0
 
