@@ -114,9 +114,10 @@ TEST(DeviceModels, Vl53l0xRangesEveryProgrammedTimingBudget) {
   for (const auto& r : regs) ASSERT_EQ(cc::I2cStatus::Ok, bus.write(0x29, r.data(), (uint8_t)r.size()));
   // Macro periods 53.384 us (14 PCLKs) and 38.131 us (10 PCLKs): MSRC 45 MCLKs = 2402 us,
   // pre-range 151 = 8061 us, final 509 - 151 = 358 MCLKs = 13651 us; with the overheads
-  // 1910 + 960 + 2 * (2402 + 690) + 8061 + 660 + 13651 + 550 = 31976 us.
+  // of SetMeasurementTimingBudget 1320 + 960 + 2 * (2402 + 690) + 8061 + 660 + 13651 + 550
+  // = 31386 us.
   const uint32_t budget = tof.budgetUs();
-  EXPECT_EQ(31976u, budget);
+  EXPECT_EQ(31386u, budget);
   const uint8_t start[] = {0x00, 0x02};      // back-to-back ranging
   ASSERT_EQ(cc::I2cStatus::Ok, bus.write(0x29, start, 2));
   const uint32_t before = tof.measurements();

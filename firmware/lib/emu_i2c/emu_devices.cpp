@@ -273,8 +273,10 @@ uint32_t EmuVl53l0x::budgetUs() const {
   const uint8_t* p0 = pages_[0];
   const uint8_t seq = p0[0x01];
   if (!budgetFromRegisters_ || !(seq & 0x80) || (p0[0x71] == 0 && p0[0x72] == 0)) return measureUs_;
-  // Overheads of ST's API (us): start, end, MSRC, TCC, DSS, pre-range, final range.
-  uint32_t us = 1910u + 960u;
+  // Overheads of ST's API (us): start, end, MSRC, TCC, DSS, pre-range, final range. The
+  // start overhead is SetMeasurementTimingBudget's (1320; its getter uses 1910), so the
+  // period is the budget the driver asked for.
+  uint32_t us = 1320u + 960u;
   const uint32_t msrc = mclksUs((uint32_t)p0[0x46] + 1u, p0[0x50]);
   const uint32_t preMclks = timeoutMclks(&p0[0x51]);
   uint32_t finalMclks = timeoutMclks(&p0[0x71]);

@@ -84,8 +84,8 @@ class EmuAs5600 : public RegisterDevice {
 // phase calibration, single and back-to-back ranging), interrupt status and clear,
 // range results. Calibrations complete after calibrationUs; a range takes measurementUs
 // (default 30 ms), or with setMeasurementUs(0) the timing budget the registers program
-// (sequence steps, VCSEL periods, step timeouts, decoded as ST's API reads it back), as
-// the chip does; before the registers set a final-range step, measurementUs.
+// (sequence steps, VCSEL periods, step timeouts, decoded with the overheads ST's API sets
+// it with), as the chip does; before the registers set a final-range step, measurementUs.
 class EmuVl53l0x : public Device {
  public:
   EmuVl53l0x() : Device(0x29) { powerOnReset(); }
