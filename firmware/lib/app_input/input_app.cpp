@@ -11,7 +11,7 @@ namespace cc {
 namespace {
 
 const float kRadPerCount = 6.28318530718f / 4096.0f;
-const uint8_t kMaxDiagSkips = 8;
+const uint8_t kMaxDiagSkips = 12;
 const uint8_t kMaxEventDefers = 32;
 // health .. command_result: what changes between sets (faults, command acks)
 const uint8_t kStatusOffset = CC_INPUT_SLAVE_TX_OFFSET_HEALTH;
@@ -433,7 +433,7 @@ bool InputApp::finishSlot(Slot& s, uint32_t now) {
 // iterations while the queued lists keep the bus busy). now: the sets' time.
 void InputApp::finishDone(uint32_t t0, uint32_t now) {
   for (uint8_t k = 0; k < 2 && inFlight_ != 0 && async_->listsDone() != listsSeen_; ++k) {
-    if (k == 1 && (uint32_t)(clock_.micros() - t0) >= cfg_.diagStartUs) break;
+    if (k == 1 && (diagTurn_ || (uint32_t)(clock_.micros() - t0) >= cfg_.diagStartUs)) break;
     ++listsSeen_;
     if (finishSlot(slot_[head_], now)) hungPending_ = true;
     head_ = head_ + 1u == kSlots ? 0 : (uint8_t)(head_ + 1u);
@@ -450,7 +450,7 @@ void InputApp::pollSensorsAsync(uint32_t t0) {
   // A list that ran at once (the host's ImmediateI2cAsync: nothing overlaps there) is
   // this iteration's set, as its bytes were read now; on the board, lists that ended
   // meanwhile, while the iteration is still short.
-  if (inFlight_ != 0 && async_->listsDone() != listsSeen_) {
+  if (!diagTurn_ && inFlight_ != 0 && async_->listsDone() != listsSeen_) {
     const uint32_t now2 = clock_.micros();
     if ((uint32_t)(now2 - t0 - listUsThisIter_) < 2u * cfg_.diagStartUs) finishDone(t0, now2);
   }
@@ -465,7 +465,7 @@ void InputApp::startLists(uint32_t now) {
   }
   if (!planStopped_ && needsSlowStep(now)) planStopped_ = true;
   if (planStopped_) {
-    if (inFlight_ != 0) return;
+    if (inFlight_ != 0 || diagTurn_) return;
     planStopped_ = false;
     const uint32_t s0 = clock_.micros();
     const bool slow = slowStep(s0);
@@ -624,7 +624,11 @@ void InputApp::poll() {
   // Publish what the previous iteration produced: a completed set, changed health /
   // counters / command ack (a fault shows in the next PDO), or after maxPublishGapUs
   // without either (commands, ESC status, PDI bring-up).
-  if (statusPending_ || setPending_ || (uint32_t)(t0 - lastPublishUs_) >= cfg_.maxPublishGapUs) {
+  // An iteration that owes diag its turn (kMaxDiagSkips skipped) stays light: a new set
+  // waits for the next one, as do a second list and a synchronous step.
+  diagTurn_ = diag_ && diagSkipped_ >= kMaxDiagSkips;
+  if (statusPending_ || (setPending_ && !diagTurn_) ||
+      (uint32_t)(t0 - lastPublishUs_) >= cfg_.maxPublishGapUs) {
     if (valuesDue_) fillValues();
     uint8_t rxBuf[sizeof(cc_input_slave_rx_t)];
     esc_.exchange(reinterpret_cast<const uint8_t*>(&tx_), (uint8_t)sizeof tx_, rxBuf,

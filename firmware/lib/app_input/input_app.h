@@ -192,6 +192,7 @@ class InputApp {
   bool tofListed_ = false;     // a ToF step is in a list in flight
   bool planStopped_ = false;
   bool hungPending_ = false;
+  bool diagTurn_ = false;  // this iteration owes diag its turn: kept light
   uint8_t recheck_ = 0;  // bit per encoder, then the IMU: not reached by a hung list  // a list left the bus hung: clear it once none is in flight  // a sensor needs a synchronous step: no new list until it ran
   uint8_t slowNext_ = 0;  // round robin over the sensors that need a synchronous step
 
