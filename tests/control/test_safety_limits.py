@@ -104,8 +104,10 @@ def test_valve_count_is_clamped_to_the_servo_range(name):
 
 def test_cranecat_controller_counts_stay_in_the_servo_range_far_from_the_reference():
     """A reference far from the measured joints (the crane dragged away) saturates every valve;
-    the counts stay in [min, max] of esi/slaves.yaml."""
-    c = CranecatController(CFG)
+    the counts stay in [min, max] of esi/slaves.yaml. The command limits are raised so the
+    loop asks for more than the servo range whatever the valve estimators have learnt."""
+    from dataclasses import replace
+    c = CranecatController(replace(CFG, cranecat=replace(CFG.cranecat, velocity_limit=(3.0, 3.0, 3.0, 0.1))))
     op = OperatorInput(auto=True)
     _auto(c, Q0, 5, op)
     far = (Q0[0] + 0.8, Q0[1] - 0.6, Q0[2] + 0.8, Q0[3])

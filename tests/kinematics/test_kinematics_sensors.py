@@ -87,3 +87,15 @@ def test_all_joints_from_sensors_and_back():
     assert q[3] == pytest.approx(kin.tof_to_q4(100.0))
     readings = kin.sensors_from_joints(*q)
     np.testing.assert_allclose(readings, (0.2, -0.4, -0.75, 100.0), atol=1e-10)
+
+
+def test_knuckle_table_stays_within_its_stated_error_over_the_encoder_range():
+    low, high = kin.ENCODER3_RANGE
+    # Dense (about 20 points per table interval, off the knots) and beyond both clamp ends.
+    worst = max(abs(kin.knuckle_q3_table(e) - kin.knuckle_q3(e))
+                for e in np.linspace(low - 0.2, high + 0.2, 45_001))
+    assert worst <= kin.KNUCKLE_TABLE_ERROR_RAD
+    assert worst > kin.KNUCKLE_TABLE_ERROR_RAD / 10      # the stated bound is tight, not vacuous
+    knot = low + 1000 * (high - low) / kin.KNUCKLE_TABLE_INTERVALS
+    for e in (low, high, knot):
+        assert kin.knuckle_q3_table(e) == pytest.approx(kin.knuckle_q3(e), abs=1e-12)

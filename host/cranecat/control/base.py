@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import le
 from typing import Mapping, Protocol, Sequence
 
 from cranecat.kinematics import knuckle_q3, tof_to_q4
@@ -35,12 +36,30 @@ SENSOR_RANGES = {
 }
 
 
+_RANGED_NAMES = tuple(SENSOR_RANGES)
+_RANGE_LOWS = tuple(lo for lo, _ in SENSOR_RANGES.values())
+_RANGE_HIGHS = tuple(hi for _, hi in SENSOR_RANGES.values())
+_NUMBER_TYPES = frozenset((float, int))
+
+
 def sensor_fault(rec: Mapping) -> str | None:
     """None when every value the controllers read is usable, else what is wrong with it.
 
     The controllers treat a record with a fault like a lost sensor (Idle), whatever the health
     word claims: a decoded all-0xFF frame, a NaN from a failed conversion, an inf.
     """
+    # Every cycle: all values at once with C-level map()s (exact types, so bool or a numpy
+    # scalar is refused; <= is False for NaN); the per-value search below only names a fault.
+    values = tuple(map(rec.get, _RANGED_NAMES))
+    health = rec.get("health")
+    if (_NUMBER_TYPES.issuperset(map(type, values)) and all(map(le, _RANGE_LOWS, values))
+            and all(map(le, values, _RANGE_HIGHS)) and rec.get("sample_counter").__class__ is int
+            and (health is None or health.__class__ is int)):
+        return None
+    return _describe_fault(rec)
+
+
+def _describe_fault(rec: Mapping) -> str | None:
     for name, (lo, hi) in SENSOR_RANGES.items():
         value = rec.get(name)
         if value.__class__ not in (float, int) or not lo <= value <= hi:   # NaN fails too

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 
 from cranecat.kinematics import (IKError, crane_to_frame_xyz, forward_xyz, frame_to_crane_xyz,
-                                 knuckle_q3, tof_to_q4)
+                                 knuckle_q3_table, tof_to_q4)
 from cranecat.kinematics.geometry import L1, L2, L3, L5
 
 from . import ik
@@ -37,9 +37,9 @@ from .valve_model import TELESCOPE_PER_M, DeadbandAdapter, GainEstimator, Invers
 
 HEALTH_REQUIRED = ("enc1_ok", "enc2_ok", "enc3_ok", "tof_ok", "imu_ok", "zero_valid")
 HEALTH_MASK = 0b111111          # the same bits in the raw health word (esi/slaves.yaml)
-KNUCKLE_MEMO_SIZE = 8192          # > the 4096 encoder steps of a full turn
 Joints = tuple[float, float, float, float]
 VALVE_CHANNEL = (0, 3, 1, 5)        # q1 slew -> ch 1, q2 boom -> ch 4, q3 jib -> ch 2, q4 -> ch 6
+LEARN_EVERY = len(VALVE_CHANNEL)    # cycles between two samples of one valve's online estimators
 
 
 class SensorHealth:
@@ -152,7 +152,6 @@ class CranecatController:
         self.last_input: dict | None = None
         self._last_auto: ControlOutput | None = None   # Auto's last output, held over a lost frame
         self._missed = 0                               # consecutive cycles without input data
-        self._knuckle_memo: dict[float, float] = {}
         self._rotator_neutral = rotator_pulse(Sticks(), config.servo)
         self.mode = IDLE
         self.ref_f = (0.0, 0.0, 0.0)
@@ -164,22 +163,15 @@ class CranecatController:
         # Per-cycle constants, looked up once (the configuration is fixed for a controller).
         self._telescope_step = g.telescope_rate_limit * dt
         self._telescope_plan = (g.reach_ratio, config.joint_limits[3], g.telescope_margin)
-        # (valve.command_at, output channel) per joint, in joint order.
-        self._valve_commands = tuple(zip((v.command_at for v in self.valves), VALVE_CHANNEL))
+        # (valve, output channel) per joint, in joint order.
+        self._valve_channels = tuple(zip(self.valves, VALVE_CHANNEL))
+        self._learning = 0              # the joint whose valve estimators learn this cycle
 
     # --- measurement ---
     def _measure(self, rec: dict) -> tuple[float, float, float, float]:
         q4 = self.observer.update(tof_to_q4(rec["tof_mm"]), bool(rec.get("tof_fresh")),
                                   self.w_last[3], self.dt)
-        # The AS5600 has 4096 steps, so the linkage conversion is memoised per reading.
-        encoder3 = rec["encoder3_rad"]
-        memo = self._knuckle_memo
-        q3 = memo.get(encoder3)
-        if q3 is None:
-            if len(memo) > KNUCKLE_MEMO_SIZE:
-                memo.clear()
-            q3 = memo[encoder3] = knuckle_q3(encoder3)
-        return -rec["encoder1_rad"], -rec["encoder2_rad"], q3, q4
+        return -rec["encoder1_rad"], -rec["encoder2_rad"], knuckle_q3_table(rec["encoder3_rad"]), q4
 
     def _tilt(self, rec: dict) -> tuple[float, float]:
         """Tilt used for heave (rad, predicted over the lead) and its rate (rad/s)."""
@@ -299,8 +291,13 @@ class CranecatController:
         # Telescope extension for the valve model, once per cycle (InverseValve.command).
         extension = q[3] * TELESCOPE_PER_M
         extension = 0.0 if extension < 0.0 else 1.0 if extension > 1.0 else extension
-        for (command_at, channel), w_j, q_j, ref_j in zip(self._valve_commands, w, q, q_ref):
-            counts[channel] = command_at(w_j, extension, q_j, ref_j, dt)
+        for (valve, channel), w_j in zip(self._valve_channels, w):
+            counts[channel] = valve.count_at(w_j, extension)
+        # The valve estimators adapt over seconds: one valve learns per cycle, in turn, so each
+        # takes a sample every LEARN_EVERY cycles (its velocity from that span's encoder travel).
+        j = self._learning
+        self._learning = (j + 1) % LEARN_EVERY
+        self.valves[j].learn(w[j], counts[VALVE_CHANNEL[j]], q[j], q_ref[j], extension, LEARN_EVERY * dt)
         return ControlOutput(counts=counts, mode=AUTO, q=q, pos=pos, pos_ref=ref_s, q_ref=q_ref, u=w,
                              tilt_deg=math.degrees(theta) if theta else 0.0, heave_active=self.heave_on,
                              path_running=path.start_s is not None, ik_ok=ik_ok)
@@ -309,22 +306,25 @@ class CranecatController:
         dt = self.dt
         integral = self.integral
         w = []
-        for j, (kp, ki, bound, limit, lo, hi), q_j, ref_j, ff_j in zip(
-                range(4), self._joint_gains, q, q_ref, feed_forward):
-            e = ref_j - q_j
-            i_j = integral[j]
-            command = ff_j + kp * e + ki * i_j
-            blocked = (q_j <= lo and command < 0.0) or (q_j >= hi and command > 0.0)
-            saturated = (command >= limit or command <= -limit) and command * e > 0.0
-            if not blocked and not saturated:       # anti-windup: conditional integration
-                value = i_j + e * dt
-                integral[j] = bound if value > bound else -bound if value < -bound else value
-            if blocked:
-                command = 0.0                       # end stop: no motion toward it
-            elif command > limit:
+        for j, (kp, ki, bound, limit, lo, hi) in enumerate(self._joint_gains):
+            q_j = q[j]
+            e = q_ref[j] - q_j
+            command = feed_forward[j] + kp * e + ki * integral[j]
+            if (q_j <= lo and command < 0.0) or (q_j >= hi and command > 0.0):
+                w.append(0.0)                       # end stop: no motion toward it, no integration
+                continue
+            # Anti-windup: no integration while the command saturates in the error's direction.
+            if command >= limit:
+                integrate = e <= 0.0
                 command = limit
-            elif command < -limit:
+            elif command <= -limit:
+                integrate = e >= 0.0
                 command = -limit
+            else:
+                integrate = True
+            if integrate:
+                value = integral[j] + e * dt
+                integral[j] = bound if value > bound else -bound if value < -bound else value
             w.append(command)
         self.w_last = w
         return w

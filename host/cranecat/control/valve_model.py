@@ -242,28 +242,32 @@ class InverseValve:
         return self._direction[joint_direction][3] * (1.0 - self.v.vmax_q4_drop * extension)
 
     def command(self, w: float, q4: float, q: float, q_ref: float, dt: float) -> int:
-        """One control cycle: let the adapter learn from (q, q_ref), return the clamped count."""
+        """One control cycle that also learns: the clamped count, then the estimators' update."""
         extension = q4 * TELESCOPE_PER_M
         extension = 0.0 if extension < 0.0 else 1.0 if extension > 1.0 else extension
-        return self.command_at(w, extension, q, q_ref, dt)
+        c = self.count_at(w, extension)
+        self.learn(w, c, q, q_ref, extension, dt)
+        return c
 
-    def command_at(self, w: float, extension: float, q: float, q_ref: float, dt: float) -> int:
-        """command() with the clamped telescope extension (q4 / TELESCOPE_FULL_M in [0, 1]),
-        which is the same for every valve of a cycle."""
-        adapter = self.adapter
-        if adapter is not None:
-            adapter.update(q, q_ref, dt)
+    def count_at(self, w: float, extension: float) -> int:
+        """Servo count for joint velocity w with the current estimates, rounded and clamped; the
+        clamped telescope extension (q4 / TELESCOPE_FULL_M in [0, 1]) is the same for every valve."""
         est = self.gain
         if est is not None:
-            est.update(w, q, dt)
             w = w / est.gain[0 if w > 0.0 else 1]
         c = self.counts_at(w, extension)
         # round(float) already returns an int (the same value as int(round(c))).
-        c = COUNT_MIN if c < COUNT_MIN else COUNT_MAX if c > COUNT_MAX else round(c)
-        ident = self.identifier
-        if ident is not None:
-            ident.update_extension(c - self._centre, q, extension, dt)
-        return c
+        return COUNT_MIN if c < COUNT_MIN else COUNT_MAX if c > COUNT_MAX else round(c)
+
+    def learn(self, w: float, count: int, q: float, q_ref: float, extension: float, dt: float) -> None:
+        """One sample for the online estimators: joint command w, the count sent for it, the
+        measured joint and its reference; dt = the time since this valve's previous sample."""
+        if self.adapter is not None:
+            self.adapter.update(q, q_ref, dt)
+        if self.gain is not None:
+            self.gain.update(w, q, dt)
+        if self.identifier is not None:
+            self.identifier.update_extension(count - self._centre, q, extension, dt)
 
     def counts(self, w: float, q4: float) -> float:
         """Servo count for joint velocity w at telescope q4 (float; caller rounds and clamps)."""

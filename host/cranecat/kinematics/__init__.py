@@ -40,6 +40,8 @@ from .jacobian import space_jacobian
 from .sensors import (
     ENCODER3_RANGE,
     KNUCKLE_Q3_RANGE,
+    KNUCKLE_TABLE_ERROR_RAD,
+    KNUCKLE_TABLE_INTERVALS,
     KnuckleDomainError,
     boom_from_encoder,
     encoder_from_boom,
@@ -47,6 +49,7 @@ from .sensors import (
     joints_from_sensors,
     knuckle_encoder3,
     knuckle_q3,
+    knuckle_q3_table,
     knuckle_theta_k,
     q4_to_tof,
     sensors_from_joints,
@@ -56,7 +59,7 @@ from .sensors import (
 
 __all__ = [
     "L1", "L2", "L3", "L4", "L5", "L6", "Q1_RANGE", "Q2_RANGE", "Q3_RANGE", "Q4_RANGE", "R2A",
-    "ENCODER3_RANGE", "KNUCKLE_Q3_RANGE",
+    "ENCODER3_RANGE", "KNUCKLE_Q3_RANGE", "KNUCKLE_TABLE_ERROR_RAD", "KNUCKLE_TABLE_INTERVALS",
     "IKError", "OutOfReach", "NonFiniteInput", "KnuckleDomainError",
     "forward", "forward_xyz", "forward_transform", "forward_dh", "forward_dh_transform",
     "dh_table", "home_transform", "six_joints",
@@ -64,7 +67,7 @@ __all__ = [
     "inverse", "inverse_fast", "inverse_nearest_fast", "inverse_solutions",
     "SEED_POSITION_TOLERANCE", "SEED_MAX_ITERATIONS",
     "combined", "combined_fast", "pinv_joint_rates_fast", "telescope_rate_fast",
-    "knuckle_q3", "knuckle_encoder3", "knuckle_theta_k",
+    "knuckle_q3", "knuckle_q3_table", "knuckle_encoder3", "knuckle_theta_k",
     "tof_to_q4", "q4_to_tof",
     "slew_from_encoder", "encoder_from_slew", "boom_from_encoder", "encoder_from_boom",
     "joints_from_sensors", "sensors_from_joints",

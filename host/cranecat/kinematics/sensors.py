@@ -164,6 +164,31 @@ _TABLE_Q3_ASCENDING = _TABLE_Q3[::-1]
 KNUCKLE_Q3_RANGE = (_TABLE_Q3[-1], _TABLE_Q3[0])
 
 
+# Table of knuckle_q3 for the control loop: linear interpolation on a uniform grid over
+# ENCODER3_RANGE (the clamp), as (value, slope) per interval. Same cost for every reading
+# (a memo of the 4096 encoder steps would miss on each first sight), and 2048 intervals keep it
+# within KNUCKLE_TABLE_ERROR_RAD of knuckle_q3 (measured over the range by the tests): four
+# orders of magnitude below the encoder's 2 pi / 4096 = 1.5 mrad step.
+KNUCKLE_TABLE_INTERVALS = 2048
+KNUCKLE_TABLE_ERROR_RAD = 2e-7
+_TABLE_LOW, _TABLE_HIGH = ENCODER3_RANGE
+_TABLE_STEP = (_TABLE_HIGH - _TABLE_LOW) / KNUCKLE_TABLE_INTERVALS
+_TABLE_PER_STEP = 1.0 / _TABLE_STEP
+_knots = [knuckle_q3(_TABLE_LOW + i * _TABLE_STEP) for i in range(KNUCKLE_TABLE_INTERVALS)] + [knuckle_q3(_TABLE_HIGH)]
+_KNUCKLE_TABLE = tuple((a, b - a) for a, b in zip(_knots, _knots[1:]))
+del _knots
+
+
+def knuckle_q3_table(encoder3_rad: float) -> float:
+    """knuckle_q3(encoder3_rad) (clamped as the seed) from the table, within KNUCKLE_TABLE_ERROR_RAD."""
+    e = _TABLE_LOW if encoder3_rad < _TABLE_LOW else _TABLE_HIGH if encoder3_rad > _TABLE_HIGH else encoder3_rad
+    x = (e - _TABLE_LOW) * _TABLE_PER_STEP
+    i = int(x)
+    if i == KNUCKLE_TABLE_INTERVALS:          # the upper end itself
+        i -= 1
+    value, rise = _KNUCKLE_TABLE[i]
+    return value + rise * (x - i)
+
 # --- all four joints at once -----------------------------------------------------------
 
 def joints_from_sensors(
