@@ -17,7 +17,10 @@ stated: the load average, and the CPU time other processes used during the timin
 /proc/stat (CPU time per step is this thread's own, but a busy neighbour on the same core
 still slows it through caches and frequency).
 Goal: the cranecat controller's p99 <= 50 us (5 % of a 1 kHz cycle) and its median >= 200x
-faster than the modern-robotics baseline.
+faster than the modern-robotics baseline, judged on the raw samples. Also printed: what reading
+the clock costs (each sample includes about one clock call), and the Python bytecodes one step
+executes (sys.settrace opcode events over Auto cycles along the path): a figure the machine's
+load does not change, for comparing versions of the code.
 
     tools/env.sh python benchmarks/control_step.py [--cycles N]
 """
@@ -26,6 +29,7 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import sys
 import time
 
 import modern_robotics as mr
@@ -187,6 +191,43 @@ def time_seed_mr(workload, count: int) -> tuple[list[float], float]:
     return samples, worst_ik_diff, frames
 
 
+def clock_cost_us(samples: int = 20000) -> float:
+    """Median of two back-to-back readings of the timing clock: its share of every sample."""
+    clock = time.thread_time_ns
+    deltas = []
+    for _ in range(samples):
+        t0 = clock()
+        deltas.append(clock() - t0)
+    return statistics.median(deltas) / 1000.0
+
+
+def bytecodes_per_step(controller_name: str, session, every: int = 25) -> float:
+    """Mean bytecodes master_step executes in Auto with the path running (every `every`-th such
+    cycle is traced; the others run untraced so the controller's state is the timed one's)."""
+    controller = make_controller(controller_name)
+    tx_codec, rx_codec = codec("input_slave", "tx"), codec("output_slave", "rx")
+    executed = 0
+
+    def tracer(frame, event, _arg):
+        nonlocal executed
+        frame.f_trace_opcodes = True
+        frame.f_trace_lines = False
+        if event == "opcode":
+            executed += 1
+        return tracer
+
+    traced = 0
+    for k, (frame_in, op, now, _frame_out, recorded) in enumerate(session):
+        trace = recorded.mode == "auto" and recorded.path_running and k % every == 0
+        if trace:
+            sys.settrace(tracer)
+        master_step(controller, tx_codec, rx_codec, frame_in, op, now, k)
+        if trace:
+            sys.settrace(None)
+            traced += 1
+    return executed / traced
+
+
 GOAL_P99_US = 50.0
 GOAL_RATIO = 200.0
 
@@ -239,6 +280,7 @@ def main() -> int:
     seed_workload = [(frame, out.pos_ref, scenario_velocity(now)) for frame, _, now, _, out in seed_session
                      if out.mode == "auto" and out.path_running]
     load_before = os.getloadavg()[0]
+    clock_us = clock_cost_us()
     with MachineLoad() as load:
         cranecat_passes = replay("cranecat", cranecat_session, passes=args.passes, rt_priority=args.rt_priority)
         seed_passes = replay("seed", seed_session, passes=args.passes, rt_priority=args.rt_priority)
@@ -271,6 +313,9 @@ def main() -> int:
     print(f"  goal, cranecat controller: p99 <= {GOAL_P99_US:g} us: {'met' if p99_met else 'NOT met'} "
           f"({worst:.2f} us = {worst / 10:.1f} % of a 1 kHz cycle);  >= {GOAL_RATIO:g} x: "
           f"{'met' if ratio_met else 'NOT met'} ({ratio:.0f} x)")
+    print(f"  reading the clock (thread_time_ns, back to back): {clock_us:.2f} us, included in every sample above")
+    print(f"  bytecodes per step (sys.settrace, Auto on the path): cranecat {bytecodes_per_step('cranecat', cranecat_session):.0f}, "
+          f"seed {bytecodes_per_step('seed', seed_session):.0f}")
     print(f"  IKinSpace vs closed-form inverse, worst joint difference: {ik_diff:.2e} rad")
     return 0 if p99_met and ratio_met else 1
 

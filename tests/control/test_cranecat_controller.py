@@ -68,9 +68,9 @@ def test_entering_auto_holds_the_current_tool_point_and_stale_data_idles():
 def test_end_stop_blocks_motion_toward_it_but_not_away():
     c = CranecatController(CFG)
     q_low = (CFG.joint_limits[0][0] - 0.01, *Q0[1:])
-    w = c._joint_loop(q_low, (q_low[0] - 0.1, *Q0[1:]), (0.0, 0.0, 0.0, 0.0))
+    w = c._joint_loop(q_low, (q_low[0] - 0.1, *Q0[1:]), (0.0, 0.0, 0.0, 0.0), 0.25, [0] * 6)
     assert w[0] == 0.0
-    w = c._joint_loop(q_low, (q_low[0] + 0.1, *Q0[1:]), (0.0, 0.0, 0.0, 0.0))
+    w = c._joint_loop(q_low, (q_low[0] + 0.1, *Q0[1:]), (0.0, 0.0, 0.0, 0.0), 0.25, [0] * 6)
     assert w[0] > 0.0
 
 
@@ -78,7 +78,7 @@ def test_integral_is_bounded_and_frozen_while_saturated():
     c = CranecatController(CFG)
     q_ref = (Q0[0] + 0.5, *Q0[1:])                # huge error: command saturates
     for _ in range(500):
-        w = c._joint_loop(Q0, q_ref, (0.0, 0.0, 0.0, 0.0))
+        w = c._joint_loop(Q0, q_ref, (0.0, 0.0, 0.0, 0.0), 0.25, [0] * 6)
     assert w[0] == pytest.approx(CFG.cranecat.velocity_limit[0])
     assert c.integral[0] == 0.0
 

@@ -142,9 +142,11 @@ class CranecatController:
                               *g.gain_range)
                 if g.gain_estimate and g.gain_threshold[i] < g.velocity_limit[i] else None)
             for i, name in enumerate(("slew", "boom", "jib", "telescope"))]
-        # (kp, ki, integral bound, velocity limit, end stop low, high) per joint, for the loop.
+        # Per joint, for the loop: kp, ki, integral bound, velocity limit, end stop low, high,
+        # the valve's count_at and its output channel.
         self._joint_gains = tuple(
-            (g.kp[j], g.ki[j], g.integral_limit[j], g.velocity_limit[j], *config.joint_limits[j])
+            (g.kp[j], g.ki[j], g.integral_limit[j], g.velocity_limit[j], *config.joint_limits[j],
+             self.valves[j].count_at, VALVE_CHANNEL[j])
             for j in range(4))
         self.health = SensorHealth(g.stale_timeout_s, g.tof_timeout_s)
         self.observer = TelescopeObserver(g.tof_alpha, g.tof_beta)
@@ -163,8 +165,6 @@ class CranecatController:
         # Per-cycle constants, looked up once (the configuration is fixed for a controller).
         self._telescope_step = g.telescope_rate_limit * dt
         self._telescope_plan = (g.reach_ratio, config.joint_limits[3], g.telescope_margin)
-        # (valve, output channel) per joint, in joint order.
-        self._valve_channels = tuple(zip(self.valves, VALVE_CHANNEL))
         self._learning = 0              # the joint whose valve estimators learn this cycle
 
     # --- measurement ---
@@ -284,15 +284,13 @@ class CranecatController:
             ik_ok = False             # hold the last reachable joint reference
             ff = (0.0, 0.0, 0.0)
         q_ref = (self.q_ref[0], self.q_ref[1], self.q_ref[2], q4_ref)
-        w = self._joint_loop(q, q_ref, (*ff, q4_ref_dot))
         servo = cfg.servo
         rotator = self._rotator_neutral if sticks.right_x == 0.0 else rotator_pulse(sticks, servo)
         counts = [0, 0, rotator, 0, claw_pulse(op, servo), 0]
-        # Telescope extension for the valve model, once per cycle (InverseValve.command).
+        # Telescope extension for the valve model, once per cycle (InverseValve.count_at).
         extension = q[3] * TELESCOPE_PER_M
         extension = 0.0 if extension < 0.0 else 1.0 if extension > 1.0 else extension
-        for (valve, channel), w_j in zip(self._valve_channels, w):
-            counts[channel] = valve.count_at(w_j, extension)
+        w = self._joint_loop(q, q_ref, (*ff, q4_ref_dot), extension, counts)
         # The valve estimators adapt over seconds: one valve learns per cycle, in turn, so each
         # takes a sample every LEARN_EVERY cycles (its velocity from that span's encoder travel).
         j = self._learning
@@ -302,19 +300,20 @@ class CranecatController:
                              tilt_deg=math.degrees(theta) if theta else 0.0, heave_active=self.heave_on,
                              path_running=path.start_s is not None, ik_ok=ik_ok)
 
-    def _joint_loop(self, q, q_ref, feed_forward) -> list[float]:
+    def _joint_loop(self, q, q_ref, feed_forward, extension: float, counts: list[int]) -> list[float]:
+        """Joint commands w (returned) and their valve counts (into `counts`, by channel)."""
         dt = self.dt
         integral = self.integral
         w = []
-        for j, (kp, ki, bound, limit, lo, hi) in enumerate(self._joint_gains):
+        for j, (kp, ki, bound, limit, lo, hi, count_at, channel) in enumerate(self._joint_gains):
             q_j = q[j]
             e = q_ref[j] - q_j
             command = feed_forward[j] + kp * e + ki * integral[j]
             if (q_j <= lo and command < 0.0) or (q_j >= hi and command > 0.0):
-                w.append(0.0)                       # end stop: no motion toward it, no integration
-                continue
+                command = 0.0                       # end stop: no motion toward it, no integration
+                integrate = False
             # Anti-windup: no integration while the command saturates in the error's direction.
-            if command >= limit:
+            elif command >= limit:
                 integrate = e <= 0.0
                 command = limit
             elif command <= -limit:
@@ -326,6 +325,7 @@ class CranecatController:
                 value = integral[j] + e * dt
                 integral[j] = bound if value > bound else -bound if value < -bound else value
             w.append(command)
+            counts[channel] = count_at(command, extension)
         self.w_last = w
         return w
 

@@ -224,7 +224,8 @@ class InverseValve:
         self.blend = blend_velocity
         self.adapter = adapter
         self.inv_exponent = 1.0 / valve.exponent
-        # Per joint direction (+1, -1): count side, deadband edge, span, vmax, q4 shift.
+        # Per joint direction (+1, -1): count side, deadband edge, span, vmax, q4 shift, and the
+        # index of the count side (identifier.db) and of the direction (gain.gain).
         self._direction = {}
         for direction in (1, -1):
             side = direction * valve.sign                 # +1: counts above the spool centre
@@ -232,7 +233,8 @@ class InverseValve:
             span = valve.span_pos if side > 0 else valve.span_neg
             vmax = valve.vmax_pos if direction > 0 else valve.vmax_neg
             shifts = not valve.hoist_side or direction == valve.hoist_side
-            self._direction[direction] = (side, edge, span, vmax, valve.deadband_shift_q4 if shifts else 0.0)
+            self._direction[direction] = (side, edge, span, vmax, valve.deadband_shift_q4 if shifts else 0.0,
+                                          0 if side > 0 else 1, 0 if direction > 0 else 1)
         self._positive, self._negative = self._direction[1], self._direction[-1]
         self._centre = valve.centre
         self._drop = valve.vmax_q4_drop
@@ -252,9 +254,6 @@ class InverseValve:
     def count_at(self, w: float, extension: float) -> int:
         """Servo count for joint velocity w with the current estimates, rounded and clamped; the
         clamped telescope extension (q4 / TELESCOPE_FULL_M in [0, 1]) is the same for every valve."""
-        est = self.gain
-        if est is not None:
-            w = w / est.gain[0 if w > 0.0 else 1]
         c = self.counts_at(w, extension)
         # round(float) already returns an int (the same value as int(round(c))).
         return COUNT_MIN if c < COUNT_MIN else COUNT_MAX if c > COUNT_MAX else round(c)
@@ -277,27 +276,26 @@ class InverseValve:
 
     def counts_at(self, w: float, extension: float) -> float:
         """counts() with the clamped telescope extension already computed."""
-        if w == 0.0:
-            return self._centre
-        adapter = self.adapter
-        fraction = self.fraction * adapter.factor if adapter is not None else self.fraction
         if w > 0.0:
-            side, edge, span, vmax, shift = self._positive
+            side, edge, span, vmax, shift, side_index, direction_index = self._positive
             speed = w
-        else:
-            side, edge, span, vmax, shift = self._negative
+        elif w < 0.0:
+            side, edge, span, vmax, shift, side_index, direction_index = self._negative
             speed = -w
+        else:
+            return self._centre
+        if self.gain is not None:               # the valve's measured gain in this direction
+            speed /= self.gain.gain[direction_index]
         edge += shift * extension
-        identifier = self.identifier
-        if identifier is not None:
-            edge *= identifier.db[0 if side > 0 else 1]
+        if self.identifier is not None:         # the fitted deadband of this count side
+            edge *= self.identifier.db[side_index]
         ratio = speed / (vmax * (1.0 - self._drop * extension))
         # Beyond the modelled maximum keep opening linearly (up to the servo clamp): a valve
         # that needs more travel than modelled still gets full flow when the loop asks for it.
         opening = ratio if ratio >= 1.0 else ratio ** self.inv_exponent
         # Jump the deadband, but ramp the jump in near zero so quantised feedback does not
         # chatter from one edge to the other.
-        jump = fraction * edge
+        jump = self.fraction * edge if self.adapter is None else self.fraction * self.adapter.factor * edge
         if speed < self.blend:
             jump *= speed / self.blend
         return self._centre + side * (jump + span * opening)
