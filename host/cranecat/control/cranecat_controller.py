@@ -157,6 +157,9 @@ class CranecatController:
         self._rotator_neutral = rotator_pulse(Sticks(), config.servo)
         self.mode = IDLE
         self.ref_f = (0.0, 0.0, 0.0)
+        self._ref_s: tuple = (None, 0.0, (0.0, 0.0, 0.0), False)   # (ref_f, tilt, ref_s, inside the box)
+        (x_lo, x_hi), (y_lo, y_hi), (z_lo, z_hi) = config.workspace
+        self._box = x_lo, x_hi, y_lo, y_hi, z_lo, z_hi
         self.heave_on = False
         self.q_ref: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.q4_ref = 0.0
@@ -253,18 +256,25 @@ class CranecatController:
                 self.ref_f = crane_to_frame_xyz(*pos, theta)
         else:
             v_f = v_preview = cartesian_velocity(sticks, cfg.joystick.cartesian_speed)
-        fx, fy, fz = self.ref_f
+        # The reference in {s} and whether it is inside the box carry over from the last cycle
+        # while {f} and the tilt stay the same, so a cycle transforms the reference once.
+        ref_f = self.ref_f
+        last_f, last_theta, ref_s, inside = self._ref_s
+        if last_f is not ref_f or last_theta != theta:
+            ref_s = frame_to_crane_xyz(*ref_f, theta)
+            inside = _inside(ref_s, self._box)
         if v_f[0] or v_f[1] or v_f[2]:
-            ref_s = frame_to_crane_xyz(fx, fy, fz, theta)
-            if not _inside(ref_s, workspace):
+            if not inside:
                 v_f = limit_to_box(v_f, ref_s, workspace)
-            self.ref_f = fx, fy, fz = fx + v_f[0] * dt, fy + v_f[1] * dt, fz + v_f[2] * dt
-        ref_s = frame_to_crane_xyz(fx, fy, fz, theta)
+            ref_f = self.ref_f = ref_f[0] + v_f[0] * dt, ref_f[1] + v_f[1] * dt, ref_f[2] + v_f[2] * dt
+            ref_s = frame_to_crane_xyz(*ref_f, theta)
+            inside = _inside(ref_s, self._box)
+        self._ref_s = ref_f, theta, ref_s, inside
         # Feed-forward velocity: a pre-made path is known ahead, so it is previewed by the
         # actuator lag; joystick velocities are used as they come.
         v_ff = v_f
         if path_mode:
-            v_ff = v_preview if _inside(ref_s, workspace) else limit_to_box(v_preview, ref_s, workspace)
+            v_ff = v_preview if inside else limit_to_box(v_preview, ref_s, workspace)
         v_s = _velocity_in_crane(self.ref_f, v_ff, theta, theta_rate) if self.heave_on else v_ff
 
         # Telescope plan (rate limited) and the joint references at the observed q4.
@@ -331,9 +341,8 @@ class CranecatController:
 
 
 def _inside(p, box) -> bool:
-    """Strictly inside the workspace box: no axis needs the limit rule."""
-    (x_lo, x_hi), (y_lo, y_hi), (z_lo, z_hi) = box
-    return x_lo < p[0] < x_hi and y_lo < p[1] < y_hi and z_lo < p[2] < z_hi
+    """Strictly inside the workspace box (x_lo, x_hi, y_lo, y_hi, z_lo, z_hi): no axis needs the limit rule."""
+    return box[0] < p[0] < box[1] and box[2] < p[1] < box[3] and box[4] < p[2] < box[5]
 
 
 def _velocity_in_crane(ref_f, v_f, theta: float, theta_rate: float) -> tuple[float, float, float]:
