@@ -43,7 +43,8 @@ def solve(target: tuple[float, float, float], q: tuple[float, float, float, floa
 
 def _near(solution, q) -> bool:
     """Every joint of `solution` within MAX_BRANCH_JUMP_RAD of the measured one."""
-    return max(abs(solution[0] - q[0]), abs(solution[1] - q[1]), abs(solution[2] - q[2])) <= MAX_BRANCH_JUMP_RAD
+    return (abs(solution[0] - q[0]) <= MAX_BRANCH_JUMP_RAD and abs(solution[1] - q[1]) <= MAX_BRANCH_JUMP_RAD
+            and abs(solution[2] - q[2]) <= MAX_BRANCH_JUMP_RAD)
 
 
 def _toward_reach(target, q4: float):

@@ -164,8 +164,11 @@ class Codec:
             items.append(f"{f['name']!r}: v{i}")
             for b in f.get("bits", ()):
                 mask = (1 << b["width"]) - 1
+                if b["width"] == 1:      # a flag: test its bit in place, no shift
+                    items.append(f"{b['name']!r}: (v{i} & {1 << b['shift']}) != 0")
+                    continue
                 expr = f"(v{i} >> {b['shift']}) & {mask}" if b["shift"] else f"v{i} & {mask}"
-                items.append(f"{b['name']!r}: " + (f"({expr}) != 0" if b["width"] == 1 else f"{expr}"))
+                items.append(f"{b['name']!r}: {expr}")
         return (f"def decode_fast(data):\n"
                 f"    if len(data) != {self.size}:\n"
                 f"        _len_error(data)\n"
