@@ -314,8 +314,10 @@ def main() -> int:
           f"({worst:.2f} us = {worst / 10:.1f} % of a 1 kHz cycle);  >= {GOAL_RATIO:g} x: "
           f"{'met' if ratio_met else 'NOT met'} ({ratio:.0f} x)")
     print(f"  reading the clock (thread_time_ns, back to back): {clock_us:.2f} us, included in every sample above")
-    print(f"  bytecodes per step (sys.settrace, Auto on the path): cranecat {bytecodes_per_step('cranecat', cranecat_session):.0f}, "
-          f"seed {bytecodes_per_step('seed', seed_session):.0f}")
+    executed = {name: bytecodes_per_step(name, session)
+                for name, session in (("cranecat", cranecat_session), ("seed", seed_session))}
+    print(f"  bytecodes per step (sys.settrace, Auto on the path): cranecat {executed['cranecat']:.0f}, "
+          f"seed {executed['seed']:.0f}")
     print(f"  IKinSpace vs closed-form inverse, worst joint difference: {ik_diff:.2e} rad")
     return 0 if p99_met and ratio_met else 1
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from operator import le
-from typing import Mapping, Protocol, Sequence
+from typing import Any, Mapping, Protocol, Sequence
 
 from cranecat.kinematics import knuckle_q3, tof_to_q4
 
@@ -50,7 +50,7 @@ def sensor_fault(rec: Mapping) -> str | None:
     """
     # Every cycle: all values at once with C-level map()s (exact types, so bool or a numpy
     # scalar is refused; <= is False for NaN); the per-value search below only names a fault.
-    values = tuple(map(rec.get, _RANGED_NAMES))
+    values: tuple[Any, ...] = tuple(map(rec.get, _RANGED_NAMES))
     health = rec.get("health")
     if (_NUMBER_TYPES.issuperset(map(type, values)) and all(map(le, _RANGE_LOWS, values))
             and all(map(le, values, _RANGE_HIGHS)) and rec.get("sample_counter").__class__ is int

@@ -12,6 +12,9 @@ online estimators keep the inverse close to the valve actually fitted:
 - GainEstimator measures delivered / commanded joint velocity per direction well outside the
   deadband and divides the command by it, which keeps the loop gain (and its margin against
   the lag) near the design value when the valve's span or maximum velocity differ.
+InverseValve.count_at is the inverse with the current estimates; InverseValve.learn gives the
+estimators one sample, with the time since the valve's previous one (the cranecat controller
+samples one valve per cycle, in turn).
 """
 from __future__ import annotations
 
