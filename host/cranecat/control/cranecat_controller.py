@@ -169,7 +169,7 @@ class CranecatController:
         # Per-cycle constants, looked up once (the configuration is fixed for a controller).
         self._telescope_step = g.telescope_rate_limit * dt
         self._telescope_plan = (g.reach_ratio, config.joint_limits[3], g.telescope_margin)
-        self._learning = 0              # the joint whose valve estimators learn this cycle
+        self._start_learning()
 
     # --- measurement ---
     def _measure(self, rec: dict) -> tuple[float, float, float, float]:
@@ -228,7 +228,15 @@ class CranecatController:
         return (self.mode == AUTO and self._missed < self.g.ride_through_cycles
                 and self._last_auto is not None and select_mode(op, True) == AUTO)
 
+    def _start_learning(self) -> None:
+        self._learning = 0              # the first joint whose valve estimators learn next cycle
+        self._span_cycles = 0           # Auto cycles so far, up to LEARN_EVERY
+        # Per joint: sums of the command and of the valve count since its estimators' last sample.
+        self._span_w = [0.0] * 4
+        self._span_counts = [0.0] * 4
+
     def _enter_auto(self, rec: dict, op: OperatorInput, q: Joints, pos: Vec3) -> None:
+        self._start_learning()
         self.heave_on = op.heave
         theta, _ = self._tilt(rec)
         self.ref_f = crane_to_frame_xyz(*pos, theta)
@@ -302,11 +310,18 @@ class CranecatController:
         extension = q[3] * TELESCOPE_PER_M
         extension = 0.0 if extension < 0.0 else 1.0 if extension > 1.0 else extension
         w = self._joint_loop(q, q_ref, (*ff, q4_ref_dot), extension, counts)
-        # The valve estimators adapt over seconds: one valve learns per cycle, in turn, so each
-        # takes a sample every LEARN_EVERY cycles (its velocity from that span's encoder travel).
-        j = self._learning
-        self._learning = (j + 1) % LEARN_EVERY
-        self.valves[j].learn(w[j], counts[VALVE_CHANNEL[j]], q[j], q_ref[j], extension, LEARN_EVERY * dt)
+        # The valve estimators adapt over seconds: the valves learn in turn, each taking a sample
+        # every LEARN_EVERY cycles: the mean command and count over that span (summed by the
+        # joint loop) with the span's encoder travel, so the estimators see what a sample every
+        # cycle would have shown them on average, not one cycle's value.
+        phase = self._learning
+        self._learning = (phase + 1) % LEARN_EVERY
+        # Cycles in the span: LEARN_EVERY, except in the first round after entering Auto.
+        span = self._span_cycles = min(self._span_cycles + 1, LEARN_EVERY)
+        sum_w, sum_counts = self._span_w, self._span_counts
+        for j in range(phase, 4, LEARN_EVERY):
+            self.valves[j].learn(sum_w[j] / span, sum_counts[j] / span, q[j], q_ref[j], extension, span * dt)
+            sum_w[j] = sum_counts[j] = 0.0
         return ControlOutput(counts=counts, mode=AUTO, q=q, pos=pos, pos_ref=ref_s, q_ref=q_ref, u=w,
                              tilt_deg=math.degrees(theta) if theta else 0.0, heave_active=self.heave_on,
                              path_running=path.start_s is not None, ik_ok=ik_ok)
@@ -315,6 +330,7 @@ class CranecatController:
         """Joint commands w (returned) and their valve counts (into `counts`, by channel)."""
         dt = self.dt
         integral = self.integral
+        sum_w, sum_counts = self._span_w, self._span_counts
         w = []
         for j, (kp, ki, bound, limit, lo, hi, count_at, channel) in enumerate(self._joint_gains):
             q_j = q[j]
@@ -336,7 +352,9 @@ class CranecatController:
                 value = integral[j] + e * dt
                 integral[j] = bound if value > bound else -bound if value < -bound else value
             w.append(command)
-            counts[channel] = count_at(command, extension)
+            c = counts[channel] = count_at(command, extension)
+            sum_w[j] += command
+            sum_counts[j] += c
         self.w_last = w
         return w
 
