@@ -94,16 +94,20 @@ def test_telescope_plan_keeps_the_arm_bent_and_inside_its_limits():
 
 def _lagged_valve_run(valve, plant_valve, w_of_t, seconds, q4=0.05, learn_every=1):
     """Drive `plant_valve` (servo lag 30 ms, flow lag 60 ms) with the inverse of `valve`'s model;
-    the valve's estimators take a sample every `learn_every` cycles (1: InverseValve.command)."""
+    the valve's estimators take a sample every `learn_every` cycles (1: InverseValve.command),
+    the span's mean command and count as the cranecat controller gives them."""
     dt, servo, qdot, q = 0.01, 0.0, 0.0, 0.0
+    sum_w = sum_counts = 0.0
     for k in range(int(seconds / dt)):
         if learn_every == 1:
             counts = valve.command(w_of_t(k * dt), q4, q, 0.0, dt)
         else:
             w = w_of_t(k * dt)
             counts = valve.count_at(w, q4 / 0.2)
-            if k % learn_every == 0:
-                valve.learn(w, counts, q, 0.0, q4 / 0.2, learn_every * dt)
+            sum_w, sum_counts = sum_w + w, sum_counts + counts
+            if k % learn_every == learn_every - 1:
+                valve.learn(sum_w / learn_every, sum_counts / learn_every, q, 0.0, q4 / 0.2, learn_every * dt)
+                sum_w = sum_counts = 0.0
         servo += (counts - plant_valve.centre - servo) * (dt / (0.03 + dt))
         qdot += (valve_velocity(plant_valve, plant_valve.centre + servo, q4) - qdot) * (dt / (0.06 * 1.2 + dt))
         q += qdot * dt
@@ -126,13 +130,15 @@ def test_valve_identifier_fits_the_real_deadband_below_or_above_the_model(real_d
 def test_gain_estimator_measures_delivered_over_commanded_velocity(learn_every):
     from cranecat.control.valve_model import GainEstimator
     est = GainEstimator(0.09, 0.15, 0.06, 0.5, 0.6, 1.6)
-    dt, lagged, q = 0.01, 0.0, 0.0
+    dt, lagged, q, sum_w = 0.01, 0.0, 0.0, 0.0
     for k in range(3000):
         w = 0.2 if (k // 200) % 2 == 0 else -0.15
         lagged += (w - lagged) * (dt / (0.09 + dt))
         q += (1.3 if lagged > 0 else 0.8) * lagged * dt
-        if k % learn_every == 0:
-            est.update(w, q, learn_every * dt)
+        sum_w += w
+        if k % learn_every == learn_every - 1:       # the span's mean command, as the controller
+            est.update(sum_w / learn_every, q, learn_every * dt)
+            sum_w = 0.0
     assert est.gain == pytest.approx([1.3, 0.8], abs=0.05)
 
 

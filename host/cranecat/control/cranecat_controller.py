@@ -16,7 +16,8 @@ Auto chain per cycle:
 6. Inverse valve model -> counts: deadband jump (the deadband fitted online, starting below the
    model so it cannot limit-cycle before it has learnt), flow curve and direction-dependent
    maximum velocity, telescope-length dependent; the command divided by the online valve gain.
-   The online estimators learn over seconds, so one valve's take a sample per cycle, in turn.
+   The online estimators learn over seconds: one valve's take a sample per cycle, in turn, of
+   the mean command and count since their previous one.
 """
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ online estimators keep the inverse close to the valve actually fitted:
   the lag) near the design value when the valve's span or maximum velocity differ.
 InverseValve.count_at is the inverse with the current estimates; InverseValve.learn gives the
 estimators one sample, with the time since the valve's previous one (the cranecat controller
-samples one valve per cycle, in turn).
+gives one valve per cycle, in turn, the mean command and count over its LEARN_EVERY cycles).
 """
 from __future__ import annotations
 
