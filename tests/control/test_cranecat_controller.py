@@ -4,7 +4,7 @@ import math
 import pytest
 
 from cranecat.control import AUTO, IDLE, ControlConfig, CranecatController, OperatorInput
-from cranecat.control.cranecat_controller import LEARN_EVERY, SensorHealth, planned_telescope
+from cranecat.control.cranecat_controller import SensorHealth, planned_telescope
 from cranecat.control.joint_velocity import joint_rates
 from cranecat.control.valve_model import DeadbandAdapter, InverseValve
 from cranecat.kinematics import forward_xyz
@@ -92,53 +92,37 @@ def test_telescope_plan_keeps_the_arm_bent_and_inside_its_limits():
                                 - 0.17942 - 0.16725, abs=1e-9)
 
 
-def _lagged_valve_run(valve, plant_valve, w_of_t, seconds, q4=0.05, learn_every=1):
-    """Drive `plant_valve` (servo lag 30 ms, flow lag 60 ms) with the inverse of `valve`'s model;
-    the valve's estimators take a sample every `learn_every` cycles (1: InverseValve.command),
-    the span's mean command and count as the cranecat controller gives them."""
+def _lagged_valve_run(valve, plant_valve, w_of_t, seconds, q4=0.05):
+    """Drive `plant_valve` (servo lag 30 ms, flow lag 60 ms) with the inverse of `valve`'s model."""
     dt, servo, qdot, q = 0.01, 0.0, 0.0, 0.0
-    sum_w = sum_counts = 0.0
     for k in range(int(seconds / dt)):
-        if learn_every == 1:
-            counts = valve.command(w_of_t(k * dt), q4, q, 0.0, dt)
-        else:
-            w = w_of_t(k * dt)
-            counts = valve.count_at(w, q4 / 0.2)
-            sum_w, sum_counts = sum_w + w, sum_counts + counts
-            if k % learn_every == learn_every - 1:
-                valve.learn(sum_w / learn_every, sum_counts / learn_every, q, 0.0, q4 / 0.2, learn_every * dt)
-                sum_w = sum_counts = 0.0
+        counts = valve.command(w_of_t(k * dt), q4, q, 0.0, dt)
         servo += (counts - plant_valve.centre - servo) * (dt / (0.03 + dt))
         qdot += (valve_velocity(plant_valve, plant_valve.centre + servo, q4) - qdot) * (dt / (0.06 * 1.2 + dt))
         q += qdot * dt
     return valve
 
 
-@pytest.mark.parametrize("learn_every", [1, LEARN_EVERY], ids=["every cycle", "the controller's turn"])
 @pytest.mark.parametrize("real_deadband, fitted_scale", [(7.0, 0.7), (13.0, 1.3)])
-def test_valve_identifier_fits_the_real_deadband_below_or_above_the_model(real_deadband, fitted_scale, learn_every):
+def test_valve_identifier_fits_the_real_deadband_below_or_above_the_model(real_deadband, fitted_scale):
     from dataclasses import replace
     from cranecat.control.valve_model import ValveIdentifier
     model = CFG.cranecat.valves["boom"]       # modelled deadband: 10 counts per side
     real = replace(PlantParams.load(None).valves["boom"], deadband_pos=real_deadband, deadband_neg=real_deadband)
     valve = InverseValve(model, 1.0, 0.004, identifier=ValveIdentifier(model, 0.03, 0.06, 0.8, 0.8, 0.5, 1.5, 0.6, 0.1))
-    _lagged_valve_run(valve, real, lambda t: 0.08 * math.sin(1.5 * t), 60.0, learn_every=learn_every)
+    _lagged_valve_run(valve, real, lambda t: 0.08 * math.sin(1.5 * t), 60.0)
     assert valve.identifier.db == pytest.approx([fitted_scale, fitted_scale], abs=0.12)
 
 
-@pytest.mark.parametrize("learn_every", [1, LEARN_EVERY], ids=["every cycle", "the controller's turn"])
-def test_gain_estimator_measures_delivered_over_commanded_velocity(learn_every):
+def test_gain_estimator_measures_delivered_over_commanded_velocity():
     from cranecat.control.valve_model import GainEstimator
     est = GainEstimator(0.09, 0.15, 0.06, 0.5, 0.6, 1.6)
-    dt, lagged, q, sum_w = 0.01, 0.0, 0.0, 0.0
+    dt, lagged, q = 0.01, 0.0, 0.0
     for k in range(3000):
         w = 0.2 if (k // 200) % 2 == 0 else -0.15
         lagged += (w - lagged) * (dt / (0.09 + dt))
         q += (1.3 if lagged > 0 else 0.8) * lagged * dt
-        sum_w += w
-        if k % learn_every == learn_every - 1:       # the span's mean command, as the controller
-            est.update(sum_w / learn_every, q, learn_every * dt)
-            sum_w = 0.0
+        est.update(w, q, dt)
     assert est.gain == pytest.approx([1.3, 0.8], abs=0.05)
 
 

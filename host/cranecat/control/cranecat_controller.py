@@ -16,8 +16,6 @@ Auto chain per cycle:
 6. Inverse valve model -> counts: deadband jump (the deadband fitted online, starting below the
    model so it cannot limit-cycle before it has learnt), flow curve and direction-dependent
    maximum velocity, telescope-length dependent; the command divided by the online valve gain.
-   The online estimators learn over seconds: one valve's take a sample per cycle, in turn, of
-   the mean command and count since their previous one.
 """
 from __future__ import annotations
 
@@ -41,7 +39,6 @@ HEALTH_REQUIRED = ("enc1_ok", "enc2_ok", "enc3_ok", "tof_ok", "imu_ok", "zero_va
 HEALTH_MASK = 0b111111          # the same bits in the raw health word (esi/slaves.yaml)
 Joints = tuple[float, float, float, float]
 VALVE_CHANNEL = (0, 3, 1, 5)        # q1 slew -> ch 1, q2 boom -> ch 4, q3 jib -> ch 2, q4 -> ch 6
-LEARN_EVERY = len(VALVE_CHANNEL)    # cycles between two samples of one valve's online estimators
 
 
 class SensorHealth:
@@ -145,10 +142,10 @@ class CranecatController:
                 if g.gain_estimate and g.gain_threshold[i] < g.velocity_limit[i] else None)
             for i, name in enumerate(("slew", "boom", "jib", "telescope"))]
         # Per joint, for the loop: kp, ki, integral bound, velocity limit, end stop low, high,
-        # the valve's count_at and its output channel.
+        # the valve's command_at and its output channel.
         self._joint_gains = tuple(
             (g.kp[j], g.ki[j], g.integral_limit[j], g.velocity_limit[j], *config.joint_limits[j],
-             self.valves[j].count_at, VALVE_CHANNEL[j])
+             self.valves[j].command_at, VALVE_CHANNEL[j])
             for j in range(4))
         self.health = SensorHealth(g.stale_timeout_s, g.tof_timeout_s)
         self.observer = TelescopeObserver(g.tof_alpha, g.tof_beta)
@@ -170,7 +167,6 @@ class CranecatController:
         # Per-cycle constants, looked up once (the configuration is fixed for a controller).
         self._telescope_step = g.telescope_rate_limit * dt
         self._telescope_plan = (g.reach_ratio, config.joint_limits[3], g.telescope_margin)
-        self._start_learning()
 
     # --- measurement ---
     def _measure(self, rec: dict) -> tuple[float, float, float, float]:
@@ -229,15 +225,7 @@ class CranecatController:
         return (self.mode == AUTO and self._missed < self.g.ride_through_cycles
                 and self._last_auto is not None and select_mode(op, True) == AUTO)
 
-    def _start_learning(self) -> None:
-        self._learning = 0              # the first joint whose valve estimators learn next cycle
-        self._span_cycles = 0           # Auto cycles so far, up to LEARN_EVERY
-        # Per joint: sums of the command and of the valve count since its estimators' last sample.
-        self._span_w = [0.0] * 4
-        self._span_counts = [0.0] * 4
-
     def _enter_auto(self, rec: dict, op: OperatorInput, q: Joints, pos: Vec3) -> None:
-        self._start_learning()
         self.heave_on = op.heave
         theta, _ = self._tilt(rec)
         self.ref_f = crane_to_frame_xyz(*pos, theta)
@@ -307,33 +295,21 @@ class CranecatController:
         servo = cfg.servo
         rotator = self._rotator_neutral if sticks.right_x == 0.0 else rotator_pulse(sticks, servo)
         counts = [0, 0, rotator, 0, claw_pulse(op, servo), 0]
-        # Telescope extension for the valve model, once per cycle (InverseValve.count_at).
+        # Telescope extension for the valve model, once per cycle (InverseValve.command_at).
         extension = q[3] * TELESCOPE_PER_M
         extension = 0.0 if extension < 0.0 else 1.0 if extension > 1.0 else extension
         w = self._joint_loop(q, q_ref, (*ff, q4_ref_dot), extension, counts)
-        # The valve estimators adapt over seconds: the valves learn in turn, each taking a sample
-        # every LEARN_EVERY cycles: the mean command and count over that span (summed by the
-        # joint loop) with the span's encoder travel, so the estimators see what a sample every
-        # cycle would have shown them on average, not one cycle's value.
-        phase = self._learning
-        self._learning = (phase + 1) % LEARN_EVERY
-        # Cycles in the span: LEARN_EVERY, except in the first round after entering Auto.
-        span = self._span_cycles = min(self._span_cycles + 1, LEARN_EVERY)
-        sum_w, sum_counts = self._span_w, self._span_counts
-        for j in range(phase, 4, LEARN_EVERY):
-            self.valves[j].learn(sum_w[j] / span, sum_counts[j] / span, q[j], q_ref[j], extension, span * dt)
-            sum_w[j] = sum_counts[j] = 0.0
         return ControlOutput(counts=counts, mode=AUTO, q=q, pos=pos, pos_ref=ref_s, q_ref=q_ref, u=w,
                              tilt_deg=math.degrees(theta) if theta else 0.0, heave_active=self.heave_on,
                              path_running=path.start_s is not None, ik_ok=ik_ok)
 
     def _joint_loop(self, q, q_ref, feed_forward, extension: float, counts: list[int]) -> list[float]:
-        """Joint commands w (returned) and their valve counts (into `counts`, by channel)."""
+        """Joint commands w (returned) and their valve counts (into `counts`, by channel); each
+        valve's online estimators learn from this cycle (InverseValve.command_at)."""
         dt = self.dt
         integral = self.integral
-        sum_w, sum_counts = self._span_w, self._span_counts
         w = []
-        for j, (kp, ki, bound, limit, lo, hi, count_at, channel) in enumerate(self._joint_gains):
+        for j, (kp, ki, bound, limit, lo, hi, command_at, channel) in enumerate(self._joint_gains):
             q_j = q[j]
             e = q_ref[j] - q_j
             command = feed_forward[j] + kp * e + ki * integral[j]
@@ -353,9 +329,7 @@ class CranecatController:
                 value = integral[j] + e * dt
                 integral[j] = bound if value > bound else -bound if value < -bound else value
             w.append(command)
-            c = counts[channel] = count_at(command, extension)
-            sum_w[j] += command
-            sum_counts[j] += c
+            counts[channel] = command_at(command, extension, q_j, q_ref[j], dt)
         self.w_last = w
         return w
 

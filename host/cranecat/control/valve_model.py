@@ -12,9 +12,6 @@ online estimators keep the inverse close to the valve actually fitted:
 - GainEstimator measures delivered / commanded joint velocity per direction well outside the
   deadband and divides the command by it, which keeps the loop gain (and its margin against
   the lag) near the design value when the valve's span or maximum velocity differ.
-InverseValve.count_at is the inverse with the current estimates; InverseValve.learn gives the
-estimators one sample, with the time since the valve's previous one (the cranecat controller
-gives one valve per cycle, in turn, the mean command and count over its LEARN_EVERY cycles).
 """
 from __future__ import annotations
 
@@ -227,8 +224,7 @@ class InverseValve:
         self.blend = blend_velocity
         self.adapter = adapter
         self.inv_exponent = 1.0 / valve.exponent
-        # Per joint direction (+1, -1): count side, deadband edge, span, vmax, q4 shift, and the
-        # index of the count side (identifier.db) and of the direction (gain.gain).
+        # Per joint direction (+1, -1): count side, deadband edge, span, vmax, q4 shift.
         self._direction = {}
         for direction in (1, -1):
             side = direction * valve.sign                 # +1: counts above the spool centre
@@ -236,8 +232,7 @@ class InverseValve:
             span = valve.span_pos if side > 0 else valve.span_neg
             vmax = valve.vmax_pos if direction > 0 else valve.vmax_neg
             shifts = not valve.hoist_side or direction == valve.hoist_side
-            self._direction[direction] = (side, edge, span, vmax, valve.deadband_shift_q4 if shifts else 0.0,
-                                          0 if side > 0 else 1, 0 if direction > 0 else 1)
+            self._direction[direction] = (side, edge, span, vmax, valve.deadband_shift_q4 if shifts else 0.0)
         self._positive, self._negative = self._direction[1], self._direction[-1]
         self._centre = valve.centre
         self._drop = valve.vmax_q4_drop
@@ -247,29 +242,28 @@ class InverseValve:
         return self._direction[joint_direction][3] * (1.0 - self.v.vmax_q4_drop * extension)
 
     def command(self, w: float, q4: float, q: float, q_ref: float, dt: float) -> int:
-        """One control cycle that also learns: the clamped count, then the estimators' update."""
+        """One control cycle: let the adapter learn from (q, q_ref), return the clamped count."""
         extension = q4 * TELESCOPE_PER_M
         extension = 0.0 if extension < 0.0 else 1.0 if extension > 1.0 else extension
-        c = self.count_at(w, extension)
-        self.learn(w, c, q, q_ref, extension, dt)
-        return c
+        return self.command_at(w, extension, q, q_ref, dt)
 
-    def count_at(self, w: float, extension: float) -> int:
-        """Servo count for joint velocity w with the current estimates, rounded and clamped; the
-        clamped telescope extension (q4 / TELESCOPE_FULL_M in [0, 1]) is the same for every valve."""
+    def command_at(self, w: float, extension: float, q: float, q_ref: float, dt: float) -> int:
+        """command() with the clamped telescope extension (q4 / TELESCOPE_FULL_M in [0, 1]),
+        which is the same for every valve of a cycle."""
+        adapter = self.adapter
+        if adapter is not None:
+            adapter.update(q, q_ref, dt)
+        est = self.gain
+        if est is not None:
+            est.update(w, q, dt)
+            w = w / est.gain[0 if w > 0.0 else 1]
         c = self.counts_at(w, extension)
         # round(float) already returns an int (the same value as int(round(c))).
-        return COUNT_MIN if c < COUNT_MIN else COUNT_MAX if c > COUNT_MAX else round(c)
-
-    def learn(self, w: float, count: int, q: float, q_ref: float, extension: float, dt: float) -> None:
-        """One sample for the online estimators: joint command w, the count sent for it, the
-        measured joint and its reference; dt = the time since this valve's previous sample."""
-        if self.adapter is not None:
-            self.adapter.update(q, q_ref, dt)
-        if self.gain is not None:
-            self.gain.update(w, q, dt)
-        if self.identifier is not None:
-            self.identifier.update_extension(count - self._centre, q, extension, dt)
+        c = COUNT_MIN if c < COUNT_MIN else COUNT_MAX if c > COUNT_MAX else round(c)
+        ident = self.identifier
+        if ident is not None:
+            ident.update_extension(c - self._centre, q, extension, dt)
+        return c
 
     def counts(self, w: float, q4: float) -> float:
         """Servo count for joint velocity w at telescope q4 (float; caller rounds and clamps)."""
@@ -279,26 +273,27 @@ class InverseValve:
 
     def counts_at(self, w: float, extension: float) -> float:
         """counts() with the clamped telescope extension already computed."""
-        if w > 0.0:
-            side, edge, span, vmax, shift, side_index, direction_index = self._positive
-            speed = w
-        elif w < 0.0:
-            side, edge, span, vmax, shift, side_index, direction_index = self._negative
-            speed = -w
-        else:
+        if w == 0.0:
             return self._centre
-        if self.gain is not None:               # the valve's measured gain in this direction
-            speed /= self.gain.gain[direction_index]
+        adapter = self.adapter
+        fraction = self.fraction * adapter.factor if adapter is not None else self.fraction
+        if w > 0.0:
+            side, edge, span, vmax, shift = self._positive
+            speed = w
+        else:
+            side, edge, span, vmax, shift = self._negative
+            speed = -w
         edge += shift * extension
-        if self.identifier is not None:         # the fitted deadband of this count side
-            edge *= self.identifier.db[side_index]
+        identifier = self.identifier
+        if identifier is not None:
+            edge *= identifier.db[0 if side > 0 else 1]
         ratio = speed / (vmax * (1.0 - self._drop * extension))
         # Beyond the modelled maximum keep opening linearly (up to the servo clamp): a valve
         # that needs more travel than modelled still gets full flow when the loop asks for it.
         opening = ratio if ratio >= 1.0 else ratio ** self.inv_exponent
         # Jump the deadband, but ramp the jump in near zero so quantised feedback does not
         # chatter from one edge to the other.
-        jump = self.fraction * edge if self.adapter is None else self.fraction * self.adapter.factor * edge
+        jump = fraction * edge
         if speed < self.blend:
             jump *= speed / self.blend
         return self._centre + side * (jump + span * opening)
