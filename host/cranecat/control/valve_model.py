@@ -135,8 +135,8 @@ class ValveIdentifier:
         self.low, self.high, self.rate, self.filter_s = low, high, rate, filter_s
         self.db = [start, start]      # deadband scale, [count side +, count side -]
         self.servo = 0.0              # modelled servo offset from the spool centre, counts
-        self.flow = [0.0, 0.0]        # after the flow lag: velocity, d velocity / d scale
-        self.filt = [0.0, 0.0]        # after the measurement low-pass
+        self.flow = (0.0, 0.0)        # after the flow lag: velocity, d velocity / d scale
+        self.filt = (0.0, 0.0)        # after the measurement low-pass
         self.v_meas = 0.0
         self.q_last: float | None = None
         # Filter coefficients for the loop period, set on the first update (and if dt changes).
@@ -198,11 +198,13 @@ class ValveIdentifier:
             velocity = sensitivity = 0.0
         a = dt / (self.flow_lag_s * (1.0 + self.flow_lag_q4_gain * extension) + dt)
         b = self._b
-        flow, filt = self.flow, self.filt
-        f0 = flow[0] = flow[0] + (velocity - flow[0]) * a
-        f1 = flow[1] = flow[1] + (sensitivity - flow[1]) * a
-        p0 = filt[0] = filt[0] + (f0 - filt[0]) * b
-        p1 = filt[1] = filt[1] + (f1 - filt[1]) * b
+        f0, f1 = self.flow
+        f0 += (velocity - f0) * a
+        f1 += (sensitivity - f1) * a
+        p0, p1 = self.filt
+        p0 += (f0 - p0) * b
+        p1 += (f1 - p1) * b
+        self.flow, self.filt = (f0, f1), (p0, p1)
         v_meas = self.v_meas
         v_meas = self.v_meas = v_meas + ((q - q_last) / dt - v_meas) * b
         if o == 0.0:
@@ -224,7 +226,8 @@ class InverseValve:
         self.blend = blend_velocity
         self.adapter = adapter
         self.inv_exponent = 1.0 / valve.exponent
-        # Per joint direction (+1, -1): count side, deadband edge, span, vmax, q4 shift.
+        # Per joint direction (+1, -1): count side, deadband edge, span, vmax, q4 shift, and the
+        # count side's index in identifier.db.
         self._direction = {}
         for direction in (1, -1):
             side = direction * valve.sign                 # +1: counts above the spool centre
@@ -232,7 +235,8 @@ class InverseValve:
             span = valve.span_pos if side > 0 else valve.span_neg
             vmax = valve.vmax_pos if direction > 0 else valve.vmax_neg
             shifts = not valve.hoist_side or direction == valve.hoist_side
-            self._direction[direction] = (side, edge, span, vmax, valve.deadband_shift_q4 if shifts else 0.0)
+            self._direction[direction] = (side, edge, span, vmax, valve.deadband_shift_q4 if shifts else 0.0,
+                                          0 if side > 0 else 1)
         self._positive, self._negative = self._direction[1], self._direction[-1]
         self._centre = valve.centre
         self._drop = valve.vmax_q4_drop
@@ -273,20 +277,20 @@ class InverseValve:
 
     def counts_at(self, w: float, extension: float) -> float:
         """counts() with the clamped telescope extension already computed."""
-        if w == 0.0:
+        if w > 0.0:
+            side, edge, span, vmax, shift, side_index = self._positive
+            speed = w
+        elif w < 0.0:
+            side, edge, span, vmax, shift, side_index = self._negative
+            speed = -w
+        else:
             return self._centre
         adapter = self.adapter
         fraction = self.fraction * adapter.factor if adapter is not None else self.fraction
-        if w > 0.0:
-            side, edge, span, vmax, shift = self._positive
-            speed = w
-        else:
-            side, edge, span, vmax, shift = self._negative
-            speed = -w
         edge += shift * extension
         identifier = self.identifier
-        if identifier is not None:
-            edge *= identifier.db[0 if side > 0 else 1]
+        if identifier is not None:          # the fitted deadband of this count side
+            edge *= identifier.db[side_index]
         ratio = speed / (vmax * (1.0 - self._drop * extension))
         # Beyond the modelled maximum keep opening linearly (up to the servo clamp): a valve
         # that needs more travel than modelled still gets full flow when the loop asks for it.
