@@ -1,11 +1,13 @@
-"""The emulated slaves' applications are the firmware (host build) on the crane plant.
+"""The emulated slaves' applications are the firmware on the crane plant.
 
-Each slave's firmware runs on the Python ESC's memory (process RAM, AL status, SM watchdog
-as SOEM sees them over the veth) through its own Lan9252 driver and the emu_esc SPI model.
-Every emulator step runs each firmware loop up to the step's time; the input slave's step
-first integrates the plant with the pulses the output slave's PCA9685 drives, then sets the
-sensors from the plant. What a firmware wrote into its input SyncManager area is handed to
-the ESC's SyncManager, as the LAN9252 does at the end of a PDI write.
+Each slave's firmware (back end `native`: its code built for the host; `simavr`: the .elf
+image in simavr) runs on the Python ESC's memory (process RAM, AL status, SM watchdog as
+SOEM sees them over the veth) through its own Lan9252 driver and the emu_esc SPI model.
+Every emulator step runs each firmware loop up to the step's time (simavr: lets its AVR
+thread run towards it); the input slave's step first integrates the plant with the pulses
+the output slave's PCA9685 drives, then sets the sensors from the plant. What a firmware
+wrote into its input SyncManager area is handed to the ESC's SyncManager, as the LAN9252
+does at the end of a PDI write.
 """
 from __future__ import annotations
 
@@ -30,7 +32,11 @@ class PlantWorld:
         tilt = self.scenario.tilt if self.scenario is not None else None
         self.plant = CranePlant(PlantParams.load(setup.params_path), seed=setup.seed, tilt=tilt)
         self.variant = FIRMWARE_FILTER[setup.controller]
-        self.drive = PlantDrive(self.plant, self.scenario.faults if self.scenario is not None else ())
+        faults = self.scenario.faults if self.scenario is not None else ()
+        if setup.firmware == "simavr" and any(name == "frozen" for name, _start, _end in faults):
+            raise ValueError(f"scenario {setup.scenario!r} hangs the input MCU ('frozen'): that needs "
+                             "--firmware native")
+        self.drive = PlantDrive(self.plant, faults)
         self.ticks = [0] * 6            # the output slave's PCA9685 pulses (0 = none)
         self._t = 0.0
 
@@ -65,7 +71,7 @@ class _FirmwareApp:
         return self.diag.path if self.diag is not None else None
 
     def _boot(self, pdi) -> None:
-        self.slave = self.slave_class(self.world.variant, pdi.memory)
+        self.slave = self.slave_class(self.world.variant, pdi.memory, self.world.setup.firmware)
         self._prepare(self.slave)
         self._open_diag(self.slave)
         self.slave.begin()
@@ -89,11 +95,10 @@ class _FirmwareApp:
         pass
 
     def _publish(self, pdi) -> None:
-        writes = self.slave.pram_writes
-        if writes != self._published:
+        writes, image = self.slave.inputs_image(pdi.memory, pdi.input_size, self._published)
+        if image is not None:
             self._published = writes
-            size = pdi.input_size
-            pdi.write_inputs(bytes(pdi.memory[INPUTS_ADDR:INPUTS_ADDR + size]))
+            pdi.write_inputs(image)
 
     def close(self) -> None:
         if self.diag is not None:
@@ -143,7 +148,9 @@ class FirmwareOutputApp(_FirmwareApp):
         if self._memory is not None:
             status = self._tx.decode_fast(bytes(self._memory[INPUTS_ADDR:INPUTS_ADDR + self._tx.size]))["status"]
         iterations = self.slave.iterations if self.slave is not None else 0
-        return f"app=plant applied={ticks} status=0x{status:02x} firmware_iterations={iterations}"
+        firmware_s = self.slave.now_s if self.slave is not None else 0.0
+        return (f"app=plant backend={self.world.setup.firmware} applied={ticks} status=0x{status:02x}"
+                f" firmware_iterations={iterations} firmware_s={firmware_s:.3f}")
 
 
 class FirmwareInputApp(_FirmwareApp):
@@ -171,8 +178,11 @@ class FirmwareInputApp(_FirmwareApp):
     def summary(self) -> str:
         q = ",".join(f"{value:.4f}" for value in self.world.plant.q)
         iterations = self.slave.iterations if self.slave is not None else 0
-        return (f"app=plant firmware=input_slave/{self.world.variant} iterations={iterations} q={q}"
-                f" tilt_deg={self.world.plant.tilt_deg:.3f}")
+        firmware_s = self.slave.now_s if self.slave is not None else 0.0
+        return (f"app=plant backend={self.world.setup.firmware} firmware=input_slave/{self.world.variant}"
+                f" iterations={iterations} q={q}"
+                f" tilt_deg={self.world.plant.tilt_deg:.3f} firmware_s={firmware_s:.3f}"
+                f" plant_s={self.world.plant.t:.3f}")
 
 
 def firmware_applications(setup) -> dict:

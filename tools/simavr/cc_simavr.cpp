@@ -7,29 +7,21 @@
  * - UART0 TX is written byte for byte to --uart (default: stdout; libsimavr's own
  *   console prints are moved to stderr so stdout carries only the firmware's bytes);
  *   --uart-times FILE gets the simulated ms of every '$' (line start), one a line.
- * - I2C: by default nothing attached, every address NACKs. --i2c LIST attaches slave
- *   models to simavr's TWI irqs (LIST: pca9685, tca9548a, as5600, mpu9250, comma separated):
- *     pca9685  0x40: MODE1 (SLEEP, AI, RESTART semantics), MODE2, PRESCALE (taken only in
- *              SLEEP), LEDn_ON/OFF_L/H with auto-increment, ALL_LED; power-on values;
- *              register write counts and a time log of channel / MODE1 / PRESCALE changes
- *     tca9548a 0x70: control register = channel mask, active after STOP
- *     as5600   three at 0x36 behind mux channels 1..3 (implies tca9548a): STATUS 0x0B (MD),
- *              RAW ANGLE 0x0C/0D, ANGLE 0x0E/0F, AGC 0x1A, MAGNITUDE 0x1B/1C; reads started
- *              at 0x0C/0x0E/0x1B leave the pointer there (datasheet)
- *     mpu9250  0x68: WHO_AM_I 0x71, PWR_MGMT_1 (H_RESET), config registers, ACCEL/TEMP/GYRO
- *              burst from 0x3B with settable values
- *     vl53l0x  0x29: paged registers, model ID, SPAD NVM, single-shot calibrations and
- *              back-to-back ranging (a range every 33 ms), settable distance
+ * - I2C: by default nothing attached, every address NACKs. --i2c LIST attaches the
+ *   project's device models (firmware/lib/emu_i2c, the ones the native tests use) to
+ *   simavr's TWI irqs through an emu::EmuBus driven byte by byte (LIST: pca9685, tca9548a,
+ *   as5600, mpu9250, vl53l0x, comma separated):
+ *     pca9685  0x40 (EmuPca9685): register write counts and the register change log
+ *     tca9548a 0x70 (EmuTca9548a)
+ *     as5600   three at 0x36 behind mux channels 1..3 (implies tca9548a; EmuAs5600)
+ *     mpu9250  0x68 (EmuMpu9250)
+ *     vl53l0x  0x29 (EmuVl53l0x): a range every timing budget the firmware programs
  *   Address attempts (and acknowledgements) are counted per 7-bit address.
  * - SPI: --esc none   no chip: every byte reads 0x00,
  *        --esc ff     MISO stuck high (every byte reads 0xFF),
- *        --esc lan9252 minimal LAN9252 PDI model behind CS (D9; Mega PH6, Uno PB1):
- *          SPI READ 0x03 / WRITE 0x02 with a 16-bit byte address, auto-increment;
- *          ID_REV 0x50, BYTE_TEST 0x64, HW_CFG 0x74 (READY bit 27), RESET_CTL 0x1F8
- *          (digital reset, BYTE_TEST/READY come back after --ready-us), CSR indirect
- *          access 0x300/0x304 to the ESC core (AL status 0x130, AL status code 0x134,
- *          PD watchdog status 0x440, process RAM 0x1000..), process RAM read/write via
- *          0x308/0x30C, 0x310/0x314 and the FIFO ports 0x000..0x01F / 0x020..0x03F.
+ *        --esc lan9252 the LAN9252 PDI model (firmware/lib/emu_esc, emu::EmuEsc) behind
+ *          CS (D9; Mega PH6, Uno PB1) on the harness's ESC core memory; ready at
+ *          power-on, after a RESET_CTL digital reset only after --ready-us.
  *        A master transfer completes after --spi-cycles (16 = 8 MHz) instead of
  *        simavr 1.6's fixed 100 us per byte (--slow-spi keeps simavr's timing).
  * - TWI: simavr 1.6 reports SLA+W with data-phase codes (NACK 0x30, ACK 0x28) and never
@@ -64,7 +56,9 @@
  *   scl=low|ok|stretch:US  SCL held low by a slave / released / every byte stretched by US
  *   wdreset          reset the core as the watchdog does (MCUSR = WDRF), then --boot's hand-over
  */
+#ifndef _GNU_SOURCE
 #define _GNU_SOURCE
+#endif
 #include <ctype.h>
 #include <errno.h>
 #include <fcntl.h>
@@ -76,6 +70,7 @@
 #include <time.h>
 #include <unistd.h>
 
+extern "C" {
 #include <sim_avr.h>
 #include <sim_elf.h>
 #include <sim_io.h>
@@ -84,17 +79,44 @@
 #include <avr_spi.h>
 #include <avr_twi.h>
 #include <avr_uart.h>
+}
+
+#include <vector>
+
+#include "emu_bus.h"
+#include "emu_devices.h"
+#include "emu_esc.h"
+#include "virtual_clock.h"
+
+/* One simulated board per thread: all harness state at file scope is BOARD (thread_local),
+   so the shared library (cc_simavr_lib.cpp, the same code) runs each AVR with its own
+   device models in a thread of its own; the command line runs one in its main thread. */
+#define BOARD static thread_local
 
 /* ------------------------------------------------------------------ utilities */
 
-static void die(const char* fmt, ...) {
+#ifdef CC_SIMAVR_LIB
+/* the library reports a bad start to its caller instead of ending the process */
+struct BoardError {
+  char what[256];
+};
+#endif
+
+[[noreturn]] static void die(const char* fmt, ...) {
   va_list ap;
   va_start(ap, fmt);
+#ifdef CC_SIMAVR_LIB
+  BoardError e;
+  vsnprintf(e.what, sizeof e.what, fmt, ap);
+  va_end(ap);
+  throw e;
+#else
   fprintf(stderr, "cc_simavr: ");
   vfprintf(stderr, fmt, ap);
   fprintf(stderr, "\n");
   va_end(ap);
   exit(2);
+#endif
 }
 
 static double now_wall(void) {
@@ -111,22 +133,24 @@ static unsigned long parse_num(const char* s, const char* what) {
   return v;
 }
 
-static avr_t* g_avr;
-static uint64_t g_freq = 16000000;
+BOARD avr_t* g_avr;
+BOARD uint64_t g_freq = 16000000;
 
 static double cyc_ms(uint64_t c) { return (double)c * 1000.0 / (double)g_freq; }
 static double cyc_us(uint64_t c) { return (double)c * 1e6 / (double)g_freq; }
 
 /* ------------------------------------------------------------------ UART */
 
-static FILE* g_uart_out;
-static FILE* g_uart_times; /* --uart-times: simulated ms at which each '$' was sent */
-static uint64_t g_uart_bytes;
+BOARD FILE* g_uart_out;
+BOARD std::vector<uint8_t>* g_uart_capture; /* the library: TX bytes for its caller */
+BOARD FILE* g_uart_times; /* --uart-times: simulated ms at which each '$' was sent */
+BOARD uint64_t g_uart_bytes;
 
 static void uart_tx_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
   (void)irq;
   (void)param;
-  fputc((int)(value & 0xFF), g_uart_out);
+  if (g_uart_out) fputc((int)(value & 0xFF), g_uart_out);
+  if (g_uart_capture) g_uart_capture->push_back((uint8_t)value);
   ++g_uart_bytes;
   if (g_uart_times && (value & 0xFF) == '$') fprintf(g_uart_times, "%.3f\n", cyc_ms(g_avr->cycle));
 }
@@ -135,16 +159,18 @@ typedef struct {
   uint64_t cycle;
   uint8_t byte;
 } rx_byte_t;
-static rx_byte_t* g_rx;
-static size_t g_rx_len, g_rx_cap, g_rx_pos;
-static avr_irq_t* g_uart_in;
+BOARD rx_byte_t* g_rx;
+BOARD size_t g_rx_len, g_rx_cap, g_rx_pos;
+BOARD avr_irq_t* g_uart_in;
 
 /* ------------------------------------------------------------------ I2C slave models */
 
-/* Optional devices (--i2c pca9685,tca9548a,as5600,mpu9250), attached to simavr's TWI:
-   every master message (TWI_IRQ_OUTPUT: START+SLA, WRITE byte, READ request, STOP)
-   is answered synchronously on TWI_IRQ_INPUT (ACK bit / read data), as the TWI expects.
-   Addresses nobody claims are NACKed as before. */
+/* Optional devices (--i2c pca9685,tca9548a,as5600,mpu9250,vl53l0x): the project's one
+   model of each chip (firmware/lib/emu_i2c), on an emu::EmuBus driven byte by byte from
+   simavr's TWI irqs: every master message (TWI_IRQ_OUTPUT: START+SLA, WRITE byte, READ
+   request, STOP) becomes byteStart / byteWrite / byteRead / byteStop and is answered
+   synchronously on TWI_IRQ_INPUT (ACK bit / read data), as the TWI expects. The models'
+   VirtualClock follows the AVR's cycle counter. Addresses nobody claims are NACKed. */
 
 #define LOG_MAX 4096
 
@@ -155,440 +181,91 @@ typedef struct {
   uint16_t a, b;
 } i2c_log_t;
 
-static i2c_log_t g_i2c_log[LOG_MAX];
-static uint32_t g_i2c_log_len, g_i2c_log_dropped;
+BOARD i2c_log_t g_i2c_log[LOG_MAX];
+BOARD uint32_t g_i2c_log_len, g_i2c_log_dropped;
 
-static void i2c_log(uint8_t kind, uint8_t ch, uint16_t a, uint16_t b) {
-  if (g_i2c_log_len >= LOG_MAX) {
-    ++g_i2c_log_dropped;
-    return;
-  }
-  i2c_log_t* e = &g_i2c_log[g_i2c_log_len++];
-  e->cycle = g_avr->cycle;
-  e->kind = kind;
-  e->ch = ch;
-  e->a = a;
-  e->b = b;
-}
+BOARD emu::VirtualClock g_clock;
 
-typedef struct {
-  int on;           /* attached (--i2c) */
-  int present;      /* answers (an action can remove it) */
-  uint8_t addr;     /* 7 bit */
-  const char* name;
-  /* per transaction */
-  int selected;     /* addressed in the current transaction */
-  int reading;
-  uint32_t nwrite;  /* data bytes written in this transaction */
-  uint8_t ptr, ptr_start;
-  /* stats */
-  uint64_t transactions, wbytes, rbytes;
-} i2c_dev_t;
+/* The models' time: the AVR's, before every call into a model. */
+static void sync_clock(void) { g_clock.setNs(g_avr->cycle * 1000000000ull / g_freq); }
 
-/* --- PCA9685 (0x40) */
-#define PCA_MODE1 0x00
-#define PCA_MODE2 0x01
-#define PCA_LED0 0x06
-#define PCA_ALL_LED 0xFA
-#define PCA_PRESCALE 0xFE
-#define M1_RESTART 0x80
-#define M1_AI 0x20
-#define M1_SLEEP 0x10
-typedef struct {
-  i2c_dev_t d;
-  uint8_t reg[256];
-  uint16_t shown_on[16], shown_off[16]; /* last logged channel values */
-  uint8_t shown_mode1, shown_mode2, shown_pre;
-  uint64_t wake_cycle;                   /* SLEEP 1 -> 0 */
-  uint64_t reg_writes[256];
-  uint64_t prescale_blocked;             /* PRESCALE written while awake (ignored) */
-  uint64_t restart_early;                /* RESTART before the oscillator's 500 us */
-  uint64_t resets;
-} pca_t;
-static pca_t g_pca;
-
-static void pca_power_on(void) {
-  memset(g_pca.reg, 0, sizeof g_pca.reg);
-  g_pca.reg[PCA_MODE1] = 0x11; /* SLEEP | ALLCALL */
-  g_pca.reg[PCA_MODE2] = 0x04; /* OUTDRV */
-  g_pca.reg[0x02] = 0xE2;      /* SUBADR1..3, ALLCALLADR */
-  g_pca.reg[0x03] = 0xE4;
-  g_pca.reg[0x04] = 0xE8;
-  g_pca.reg[0x05] = 0xE0;
-  for (int ch = 0; ch < 16; ++ch) g_pca.reg[PCA_LED0 + 4 * ch + 3] = 0x10; /* full off */
-  g_pca.reg[PCA_ALL_LED + 3] = 0x10;
-  g_pca.reg[PCA_PRESCALE] = 0x1E; /* 200 Hz at 25 MHz */
-}
-
-static uint16_t pca_on(int ch) {
-  return (uint16_t)(g_pca.reg[PCA_LED0 + 4 * ch] | (g_pca.reg[PCA_LED0 + 4 * ch + 1] & 0x1F) << 8);
-}
-static uint16_t pca_off(int ch) {
-  return (uint16_t)(g_pca.reg[PCA_LED0 + 4 * ch + 2] | (g_pca.reg[PCA_LED0 + 4 * ch + 3] & 0x1F) << 8);
-}
-
-/* outputs change at STOP (MODE2 OCH = 0): log what changed */
-static void pca_commit(void) {
-  for (int ch = 0; ch < 16; ++ch) {
-    uint16_t on = pca_on(ch), off = pca_off(ch);
-    if (on != g_pca.shown_on[ch] || off != g_pca.shown_off[ch]) {
-      i2c_log('L', (uint8_t)ch, on, off);
-      g_pca.shown_on[ch] = on;
-      g_pca.shown_off[ch] = off;
+/* The PCA9685 model's register history, with the AVR cycle of each change. */
+struct PcaLog : emu::EmuPca9685::ChangeLog {
+  void pcaChanged(uint64_t nowNs, char kind, uint8_t ch, uint16_t a, uint16_t b) override {
+    (void)nowNs; /* == the AVR's time: the clock was synced before the call */
+    if (g_i2c_log_len >= LOG_MAX) {
+      ++g_i2c_log_dropped;
+      return;
     }
+    i2c_log_t* e = &g_i2c_log[g_i2c_log_len++];
+    e->cycle = g_avr->cycle;
+    e->kind = (uint8_t)kind;
+    e->ch = ch;
+    e->a = a;
+    e->b = b;
   }
-  if (g_pca.reg[PCA_MODE1] != g_pca.shown_mode1) {
-    g_pca.shown_mode1 = g_pca.reg[PCA_MODE1];
-    i2c_log('M', 0, g_pca.shown_mode1, 0);
-  }
-  if (g_pca.reg[PCA_MODE2] != g_pca.shown_mode2) {
-    g_pca.shown_mode2 = g_pca.reg[PCA_MODE2];
-    i2c_log('2', 0, g_pca.shown_mode2, 0);
-  }
-  if (g_pca.reg[PCA_PRESCALE] != g_pca.shown_pre) {
-    g_pca.shown_pre = g_pca.reg[PCA_PRESCALE];
-    i2c_log('P', 0, g_pca.shown_pre, 0);
-  }
-}
+};
 
-static void pca_reset(void) { /* power cycle / software reset: registers to power-on */
-  pca_power_on();
-  ++g_pca.resets;
-  i2c_log('R', 0, 0, 0);
-  pca_commit();
-}
-
-static uint8_t pca_next(uint8_t p) {
-  if (!(g_pca.reg[PCA_MODE1] & M1_AI)) return p;
-  if (p == 0x45 || p == 0xFF) return 0x00; /* LED15_OFF_H / PRESCALE..TestMode roll over */
-  return (uint8_t)(p + 1);
-}
-
-static void pca_write(uint8_t r, uint8_t v) {
-  ++g_pca.reg_writes[r];
-  if (r == PCA_MODE1) {
-    uint8_t old = g_pca.reg[PCA_MODE1];
-    uint8_t nv = (uint8_t)(v & 0x7F);
-    uint8_t restart = old & M1_RESTART;
-    if (v & M1_RESTART) { /* writing 1 clears RESTART (restarts the PWM) */
-      if (restart && g_avr->cycle - g_pca.wake_cycle < g_freq / 2000u) ++g_pca.restart_early;
-      restart = 0;
-    }
-    if (!(old & M1_SLEEP) && (nv & M1_SLEEP)) restart = M1_RESTART; /* PWM was running */
-    if ((old & M1_SLEEP) && !(nv & M1_SLEEP)) g_pca.wake_cycle = g_avr->cycle;
-    g_pca.reg[PCA_MODE1] = (uint8_t)(nv | restart);
-  } else if (r == PCA_PRESCALE) {
-    if (g_pca.reg[PCA_MODE1] & M1_SLEEP) g_pca.reg[r] = v;
-    else ++g_pca.prescale_blocked;
-  } else if (r >= PCA_ALL_LED && r <= PCA_ALL_LED + 3) {
-    for (int ch = 0; ch < 16; ++ch) g_pca.reg[PCA_LED0 + 4 * ch + (r - PCA_ALL_LED)] = v;
-  } else if (r < 0x46 || r == 0xFF) {
-    g_pca.reg[r] = v;
-  }
-}
-
-static uint8_t pca_read(uint8_t r) {
-  if (r >= PCA_ALL_LED && r <= PCA_ALL_LED + 3) return 0; /* write-only, read back as 0 */
-  return g_pca.reg[r];
-}
-
-/* --- TCA9548A (0x70): control register = channel mask, active after STOP */
-typedef struct {
-  i2c_dev_t d;
-  uint8_t ctrl, pending;
-  int have_pending;
-  uint64_t selects;
-} mux_t;
-static mux_t g_mux;
-
-/* --- AS5600 (0x36) behind mux channels 1..3 */
 #define N_ENC 3
-typedef struct {
-  i2c_dev_t d;
-  uint8_t reg[256];
-  uint16_t raw;
-  uint8_t status;
-} enc_t;
-static enc_t g_enc[N_ENC];
-static int g_enc_on;
+BOARD emu::EmuBus g_bus(g_clock);
+BOARD emu::EmuPca9685 g_pca;
+BOARD emu::EmuTca9548a g_mux;
+BOARD emu::EmuAs5600 g_enc[N_ENC];
+BOARD emu::EmuMpu9250 g_mpu;
+BOARD emu::EmuVl53l0x g_tof;
+BOARD PcaLog g_pca_log;
+BOARD int g_pca_on, g_mux_on, g_enc_on, g_mpu_on, g_tof_on;
+BOARD uint16_t g_tof_mm = 500;
+BOARD int16_t g_imu_raw[6] = {0, 0, 16384, 0, 0, 0}; /* ax ay az gx gy gz, raw counts */
 
-static void enc_set(enc_t* e, uint16_t raw) {
-  e->raw = raw & 0x0FFF;
-  e->reg[0x0C] = (uint8_t)(e->raw >> 8); /* RAW ANGLE */
-  e->reg[0x0D] = (uint8_t)e->raw;
-  e->reg[0x0E] = (uint8_t)(e->raw >> 8); /* ANGLE (ZPOS = MPOS = MANG = 0: full range) */
-  e->reg[0x0F] = (uint8_t)e->raw;
-  e->reg[0x0B] = e->status;
+/* imu= gives raw counts: hand the model the physical values that read back as exactly
+   these counts at the full scales the firmware configured (GYRO_CONFIG, ACCEL_CONFIG). */
+static void imu_apply(void) {
+  const float alsb = (float)(16384 >> ((g_mpu.reg(0x1C) >> 3) & 3));
+  const float glsb = 131.0f / (float)(1 << ((g_mpu.reg(0x1B) >> 3) & 3));
+  g_mpu.setAccelG(g_imu_raw[0] / alsb, g_imu_raw[1] / alsb, g_imu_raw[2] / alsb);
+  g_mpu.setGyroDps(g_imu_raw[3] / glsb, g_imu_raw[4] / glsb, g_imu_raw[5] / glsb);
 }
 
-static void enc_init(enc_t* e, int i) {
-  memset(e, 0, sizeof *e);
-  e->d.addr = 0x36;
-  e->d.name = "as5600";
-  e->d.present = 1;
-  e->status = 0x20; /* MD: magnet detected, neither too weak nor too strong */
-  e->reg[0x1A] = 0x80; /* AGC mid-range */
-  e->reg[0x1B] = 0x08; /* MAGNITUDE 0x800 */
-  e->reg[0x1C] = 0x00;
-  enc_set(e, (uint16_t)(1000 + 1000 * i));
+/* An "off" action: the chip stops answering (loose connector), registers kept. */
+static void set_answering(emu::Device& d, int on) {
+  d.faults.addrNack = on ? 0 : emu::Faults::kForever;
 }
 
-/* RAW ANGLE, ANGLE, MAGNITUDE high bytes: reads starting there do not move the pointer on
-   (datasheet "automatic increment of the address pointer"), so a re-read needs no write */
-static int enc_sticky(uint8_t p) { return p == 0x0C || p == 0x0E || p == 0x1B; }
-
-/* --- MPU9250 (0x68) */
-typedef struct {
-  i2c_dev_t d;
-  uint8_t reg[128];
-  int16_t v[7]; /* ax ay az temp gx gy gz */
-} mpu_t;
-static mpu_t g_mpu;
-
-static void mpu_load_data(void) {
-  for (int k = 0; k < 7; ++k) {
-    g_mpu.reg[0x3B + 2 * k] = (uint8_t)((uint16_t)g_mpu.v[k] >> 8);
-    g_mpu.reg[0x3C + 2 * k] = (uint8_t)g_mpu.v[k];
-  }
-}
-
-static void mpu_power_on(void) {
-  memset(g_mpu.reg, 0, sizeof g_mpu.reg);
-  g_mpu.reg[0x6B] = 0x01; /* PWR_MGMT_1 (MPU-9250 reset value) */
-  g_mpu.reg[0x75] = 0x71; /* WHO_AM_I */
-  mpu_load_data();
-}
-
-static void mpu_write(uint8_t r, uint8_t v) {
-  if (r >= 0x80 || r == 0x75 || (r >= 0x3B && r <= 0x48)) return; /* read-only */
-  if (r == 0x6B && (v & 0x80)) { /* H_RESET */
-    mpu_power_on();
-    return;
-  }
-  g_mpu.reg[r] = v;
-}
-
-/* --- VL53L0X (0x29): enough of the register map for ST's init sequence and continuous
-   ranging. Register pages via 0xFF (0, 1, 6, 7); model ID 0xC0 = 0xEE; the SPAD NVM read
-   (page 7: 0x83 becomes non-zero, 0x92 = count | aperture), stop variable (page 1 0x91),
-   reference SPAD map 0xB0..0xB5 (all enabled); SYSRANGE_START single shot (calibrations,
-   2 ms) and back-to-back (a range every 33 ms); RESULT_INTERRUPT_STATUS 0x13 = 0x04 when a
-   result is ready, SYSTEM_INTERRUPT_CLEAR 0x0B; RESULT_RANGE_STATUS 0x14 = status 11
-   (valid) << 3; range in mm at 0x1E/0x1F. Written registers read back. */
-typedef struct {
-  i2c_dev_t d;
-  uint8_t page;
-  uint8_t reg[4][256];
-  int mode; /* 0 idle, 1 single shot, 2 back-to-back */
-  uint64_t ready_at;
-  int ready;
-  uint16_t mm;
-  uint64_t ranges, clears, starts;
-} tof_t;
-static tof_t g_tof;
-
-static int tof_page_index(uint8_t p) { return p == 1 ? 1 : p == 6 ? 2 : p == 7 ? 3 : 0; }
-
-static void tof_power_on(void) {
-  memset(g_tof.reg, 0, sizeof g_tof.reg);
-  g_tof.page = 0;
-  g_tof.mode = 0;
-  g_tof.ready = 0;
-  g_tof.reg[0][0xC0] = 0xEE; /* IDENTIFICATION_MODEL_ID */
-  g_tof.reg[0][0xC1] = 0xAA;
-  g_tof.reg[0][0xC2] = 0x10;
-  g_tof.reg[0][0x89] = 0x00; /* VHV_CONFIG_PAD_SCL_SDA__EXTSUP_HV: 1.8 V */
-  g_tof.reg[0][0x84] = 0x11; /* GPIO_HV_MUX_ACTIVE_HIGH */
-  g_tof.reg[0][0x60] = 0x00;
-  g_tof.reg[1][0x91] = 0x3C; /* stop variable */
-  g_tof.reg[3][0x92] = 0x86; /* 6 reference SPADs, aperture type */
-  for (int k = 0; k < 6; ++k) g_tof.reg[0][0xB0 + k] = 0xFF;
-}
-
-static uint64_t tof_period(void) { return g_freq * 33u / 1000u; }
-
-static void tof_update(void) {
-  if (g_tof.mode && !g_tof.ready && g_avr->cycle >= g_tof.ready_at) {
-    g_tof.ready = 1;
-    ++g_tof.ranges;
-    if (g_tof.mode == 1) {
-      g_tof.mode = 0;
-      g_tof.reg[0][0x00] &= (uint8_t)~0x01; /* SYSRANGE_START bit 0 clears when done */
-    }
-  }
-}
-
-static uint8_t tof_read(uint8_t r) {
-  if (r == 0xFF) return g_tof.page;
-  const int pi = tof_page_index(g_tof.page);
-  if (pi == 0) {
-    tof_update();
-    if (r == 0x13) return g_tof.ready ? 0x04 : 0x00; /* new sample ready */
-    if (r == 0x14) return (uint8_t)(11u << 3);         /* range status 11: valid */
-    if (r == 0x1E) return (uint8_t)(g_tof.mm >> 8);
-    if (r == 0x1F) return (uint8_t)g_tof.mm;
-  }
-  if (pi == 3 && r == 0x83 && g_tof.reg[3][0x83] == 0) return 0x10; /* NVM read done */
-  return g_tof.reg[pi][r];
-}
-
-static void tof_write(uint8_t r, uint8_t v) {
-  if (r == 0xFF) {
-    g_tof.page = v;
-    return;
-  }
-  const int pi = tof_page_index(g_tof.page);
-  if (pi == 0 && r == 0x00) { /* SYSRANGE_START */
-    tof_update();
-    if (v & 0x02) {
-      g_tof.mode = 2;
-      g_tof.ready = 0;
-      g_tof.ready_at = g_avr->cycle + tof_period();
-      ++g_tof.starts;
-    } else if ((v & 0x01) && g_tof.mode == 2) {
-      g_tof.mode = 0; /* writing 1 in back-to-back mode stops it */
-      v = 0;
-    } else if (v & 0x01) {
-      g_tof.mode = 1;
-      g_tof.ready = 0;
-      g_tof.ready_at = g_avr->cycle + g_freq / 500u; /* 2 ms calibration */
-      ++g_tof.starts;
-    }
-    g_tof.reg[0][0x00] = v;
-    return;
-  }
-  if (pi == 0 && r == 0x0B) { /* SYSTEM_INTERRUPT_CLEAR */
-    if (v & 0x01) {
-      tof_update();
-      if (g_tof.ready) ++g_tof.clears;
-      g_tof.ready = 0;
-      if (g_tof.mode == 2)
-        while (g_tof.ready_at <= g_avr->cycle) g_tof.ready_at += tof_period();
-    }
-    return;
-  }
-  if (pi == 0 && r >= 0xC0 && r <= 0xC2) return; /* identification: read-only */
-  g_tof.reg[pi][r] = v;
-}
-
-/* --- bus */
-static int g_i2c_models;       /* any model attached */
-static i2c_dev_t* g_i2c_cur[4]; /* devices selected in this transaction */
-static int g_i2c_ncur;
-static avr_irq_t* g_twi_in;
-static uint64_t g_i2c_acked, g_i2c_nacked, g_i2c_rbytes, g_i2c_wbytes;
+BOARD int g_i2c_models;       /* any model attached */
+BOARD int g_i2c_selected;     /* the current address was ACKed */
+BOARD avr_irq_t* g_twi_in;
+BOARD uint64_t g_i2c_acked, g_i2c_nacked, g_i2c_rbytes, g_i2c_wbytes;
 
 static void twi_reply(uint8_t msg, uint8_t addr, uint8_t data) {
   avr_raise_irq(g_twi_in, avr_twi_irq_msg(msg, addr, data));
 }
 
-static void dev_end(i2c_dev_t* d) { /* STOP or repeated START */
-  if (d == &g_pca.d) {
-    pca_commit();
-  } else if (d == &g_mux.d) {
-    if (g_mux.have_pending) {
-      g_mux.ctrl = g_mux.pending;
-      ++g_mux.selects;
-    }
-    g_mux.have_pending = 0;
-  } else if (d >= &g_enc[0].d && d <= &g_enc[N_ENC - 1].d) {
-    if (d->reading && enc_sticky(d->ptr_start)) d->ptr = d->ptr_start;
-  }
-  d->selected = 0;
+static int i2c_start(uint8_t sla) {
+  sync_clock();
+  if (g_mpu_on && (uint8_t)(sla >> 1) == g_mpu.address()) imu_apply();
+  g_i2c_selected = g_bus.byteStart((uint8_t)(sla >> 1), (sla & 1) != 0);
+  return g_i2c_selected;
 }
 
 static void i2c_end(void) {
-  for (int k = 0; k < g_i2c_ncur; ++k) dev_end(g_i2c_cur[k]);
-  g_i2c_ncur = 0;
+  sync_clock();
+  g_bus.byteStop();
+  g_i2c_selected = 0;
 }
-
-static void i2c_claim(i2c_dev_t* d, int read) {
-  if (g_i2c_ncur >= 4) return;
-  g_i2c_cur[g_i2c_ncur++] = d;
-  d->selected = 1;
-  d->reading = read;
-  d->nwrite = 0;
-  d->ptr_start = d->ptr;
-  ++d->transactions;
-}
-
-/* address phase: which devices acknowledge this SLA? */
-static int i2c_start(uint8_t sla) {
-  i2c_end();
-  const uint8_t a = (uint8_t)(sla >> 1);
-  const int rd = sla & 1;
-  if (g_pca.d.on && g_pca.d.present && a == g_pca.d.addr) i2c_claim(&g_pca.d, rd);
-  if (g_mux.d.on && g_mux.d.present && a == g_mux.d.addr) i2c_claim(&g_mux.d, rd);
-  if (g_mpu.d.on && g_mpu.d.present && a == g_mpu.d.addr) i2c_claim(&g_mpu.d, rd);
-  if (g_tof.d.on && g_tof.d.present && a == g_tof.d.addr) i2c_claim(&g_tof.d, rd);
-  if (g_enc_on && g_mux.d.on && g_mux.d.present)
-    for (int i = 0; i < N_ENC; ++i)
-      if ((g_mux.ctrl & (1u << (i + 1))) && g_enc[i].d.present && a == g_enc[i].d.addr)
-        i2c_claim(&g_enc[i].d, rd);
-  return g_i2c_ncur > 0;
-}
-
-static void dev_write(i2c_dev_t* d, uint8_t v) {
-  ++d->wbytes;
-  if (d == &g_mux.d) {
-    g_mux.pending = v;
-    g_mux.have_pending = 1;
-    return;
-  }
-  if (d->nwrite++ == 0) { /* first byte: register pointer */
-    d->ptr = v;
-    d->ptr_start = v;
-    return;
-  }
-  if (d == &g_pca.d) {
-    pca_write(d->ptr, v);
-    d->ptr = pca_next(d->ptr);
-  } else if (d == &g_mpu.d) {
-    mpu_write(d->ptr, v);
-    d->ptr = (uint8_t)((d->ptr + 1) & 0x7F);
-  } else if (d == &g_tof.d) {
-    tof_write(d->ptr, v);
-    d->ptr = (uint8_t)(d->ptr + 1);
-  } else { /* AS5600: configuration registers only (ZMCO/ZPOS/MPOS/MANG/CONF) */
-    enc_t* e = (enc_t*)d;
-    if (d->ptr >= 0x01 && d->ptr <= 0x08) e->reg[d->ptr] = v;
-    d->ptr = (uint8_t)(d->ptr + 1);
-  }
-}
-
-static uint8_t dev_read(i2c_dev_t* d) {
-  ++d->rbytes;
-  uint8_t v;
-  if (d == &g_mux.d) return g_mux.ctrl;
-  if (d == &g_pca.d) {
-    v = pca_read(d->ptr);
-    d->ptr = pca_next(d->ptr);
-  } else if (d == &g_mpu.d) {
-    v = g_mpu.reg[d->ptr & 0x7F];
-    d->ptr = (uint8_t)((d->ptr + 1) & 0x7F);
-  } else if (d == &g_tof.d) {
-    v = tof_read(d->ptr);
-    d->ptr = (uint8_t)(d->ptr + 1);
-  } else {
-    v = ((enc_t*)d)->reg[d->ptr];
-    d->ptr = (uint8_t)(d->ptr + 1);
-  }
-  return v;
-}
-
 /* ------------------------------------------------------------------ I2C master hook */
 
-static uint32_t g_twi_starts;
+BOARD uint32_t g_twi_starts;
 /* START (with its address) .. STOP of each transaction: the bus time the master saw */
-static int g_twi_in_txn;
-static uint64_t g_twi_txn_start, g_twi_txn_cycles, g_twi_txns;
-static uint32_t g_twi_addr_count[128];
-static uint32_t g_twi_addr_acked[128];
-static int g_twi_after_sla;   /* SLA+W sent, its status not seen yet: 1 NACKed, 2 ACKed */
-static int g_twi_fix = 1;     /* --raw-twi: keep simavr's status codes */
-static uint32_t g_twi_fixed;
-static uint32_t g_twi_sla_ack_fixed;
-static int g_twi_trace; /* CC_SIMAVR_TWI_TRACE=1: every TWI message and status on stderr */
+BOARD int g_twi_in_txn;
+BOARD uint64_t g_twi_txn_start, g_twi_txn_cycles, g_twi_txns;
+BOARD uint32_t g_twi_addr_count[128];
+BOARD uint32_t g_twi_addr_acked[128];
+BOARD int g_twi_after_sla;   /* SLA+W sent, its status not seen yet: 1 NACKed, 2 ACKed */
+BOARD int g_twi_fix = 1;     /* --raw-twi: keep simavr's status codes */
+BOARD uint32_t g_twi_fixed;
+BOARD uint32_t g_twi_sla_ack_fixed;
+BOARD int g_twi_trace; /* CC_SIMAVR_TWI_TRACE=1: every TWI message and status on stderr */
 
 static void twi_out_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
   (void)irq;
@@ -628,20 +305,20 @@ static void twi_out_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
     return;
   }
   if (msg & (TWI_COND_WRITE | TWI_COND_READ)) g_twi_after_sla = 0;
-  if (!g_i2c_ncur) return;
+  if (!g_i2c_selected) return;
+  sync_clock();
   if (msg & TWI_COND_WRITE) {
-    for (int k = 0; k < g_i2c_ncur; ++k) dev_write(g_i2c_cur[k], m.u.twi.data);
+    const bool ack = g_bus.byteWrite(m.u.twi.data);
     ++g_i2c_wbytes;
-    twi_reply(TWI_COND_ACK, m.u.twi.addr, 1);
+    if (ack) twi_reply(TWI_COND_ACK, m.u.twi.addr, 1);
   } else if (msg & TWI_COND_READ) {
-    uint8_t v = 0xFF; /* open drain: several selected slaves AND their bits */
-    for (int k = 0; k < g_i2c_ncur; ++k) v &= dev_read(g_i2c_cur[k]);
+    const uint8_t v = g_bus.byteRead(); /* open drain: the selected slaves' wired AND */
     ++g_i2c_rbytes;
     twi_reply(TWI_COND_READ, m.u.twi.addr, v);
   }
 }
 
-static uint32_t g_twi_status[256]; /* TWSR values the TWI reported (0x20 SLA+W NACK, ...) */
+BOARD uint32_t g_twi_status[256]; /* TWSR values the TWI reported (0x20 SLA+W NACK, ...) */
 
 /* simavr 1.6 reports the SLA+W phase with the data-phase codes: 0x30 (data byte NACKed)
    instead of 0x20 (SLA+W NACKed), and 0x28 (data ACKed) instead of 0x18 (SLA+W ACKed).
@@ -674,7 +351,7 @@ static void twi_status_hook(struct avr_irq_t* irq, uint32_t value, void* param) 
 #define TWCR_TWSTA 0x20
 #define TWCR_TWSTO 0x10
 #define TWCR_TWEN 0x04
-static uint64_t g_twint_cleared;
+BOARD uint64_t g_twint_cleared;
 
 /* Bus timing of the TWI. simavr 1.6 raises TWINT a fixed time after each TWCR write
    (START at once, an address or data byte after 9 us) whatever TWBR / TWPS say, ~2.5x
@@ -685,13 +362,13 @@ static uint64_t g_twint_cleared;
    for 1 period (the drivers wait for it). Clock stretching adds --at MS:scl=stretch:US to every byte;
    scl=low holds SCL low (no TWINT ever: the master's timeout, and SCL reads low on the
    pin for the bus clear); scl=ok ends both. --twi-timing simavr keeps simavr's timing. */
-static avr_twi_t* g_twi;
-static int g_twi_real = 1;
-static uint64_t g_twi_mine_when;  /* 'when' of the timer the harness registered last */
-static uint64_t g_twi_retimed, g_twi_bytes_timed, g_twi_stops_timed;
-static uint64_t g_twi_stretch_cycles;
-static int g_scl_low;
-static avr_irq_t* g_scl_pin;  /* SCL as an ioport input (Mega PD0, Uno PC5) */
+BOARD avr_twi_t* g_twi;
+BOARD int g_twi_real = 1;
+BOARD uint64_t g_twi_mine_when;  /* 'when' of the timer the harness registered last */
+BOARD uint64_t g_twi_retimed, g_twi_bytes_timed, g_twi_stops_timed;
+BOARD uint64_t g_twi_stretch_cycles;
+BOARD int g_scl_low;
+BOARD avr_irq_t* g_scl_pin;  /* SCL as an ioport input (Mega PD0, Uno PC5) */
 
 static uint32_t twi_scl_cycles(avr_t* avr) {
   const uint8_t twps = avr->data[TWSR_ADDR] & 0x03;
@@ -758,67 +435,65 @@ static void scl_action(const char* v) {
 
 static void i2c_enable(const char* list) {
   char* s = strdup(list);
-  for (char* tok = strtok(s, ","); tok; tok = strtok(0, ",")) {
+  char* save = 0;
+  for (char* tok = strtok_r(s, ",", &save); tok; tok = strtok_r(0, ",", &save)) {
     if (!strcmp(tok, "pca9685")) {
-      g_pca.d.on = 1;
+      g_pca_on = 1;
     } else if (!strcmp(tok, "tca9548a")) {
-      g_mux.d.on = 1;
+      g_mux_on = 1;
     } else if (!strcmp(tok, "as5600")) {
       g_enc_on = 1;
-      g_mux.d.on = 1; /* the encoders sit behind the mux */
+      g_mux_on = 1; /* the encoders sit behind the mux */
     } else if (!strcmp(tok, "mpu9250")) {
-      g_mpu.d.on = 1;
+      g_mpu_on = 1;
     } else if (!strcmp(tok, "vl53l0x")) {
-      g_tof.d.on = 1;
+      g_tof_on = 1;
     } else {
       die("--i2c: unknown device '%s' (pca9685, tca9548a, as5600, mpu9250, vl53l0x)", tok);
     }
   }
   free(s);
-  g_i2c_models = g_pca.d.on || g_mux.d.on || g_mpu.d.on || g_tof.d.on;
+  g_i2c_models = g_pca_on || g_mux_on || g_mpu_on || g_tof_on;
+  /* the crane's topology: PCA9685 on the Uno; on the Mega the MPU9250, the VL53L0X and
+     the TCA9548A upstream, the three AS5600 behind its channels 1..3 */
+  if (g_pca_on) g_bus.attach(g_pca);
+  if (g_mux_on) g_bus.attach(g_mux);
+  if (g_mpu_on) g_bus.attach(g_mpu);
+  if (g_tof_on) g_bus.attach(g_tof);
+  if (g_enc_on)
+    for (int i = 0; i < N_ENC; ++i) g_bus.attach(g_enc[i], g_mux, (uint8_t)(i + 1));
 }
 
 static void i2c_models_init(void) {
-  g_pca.d.addr = 0x40, g_pca.d.name = "pca9685", g_pca.d.present = 1;
-  g_mux.d.addr = 0x70, g_mux.d.name = "tca9548a", g_mux.d.present = 1;
-  g_mpu.d.addr = 0x68, g_mpu.d.name = "mpu9250", g_mpu.d.present = 1;
-  g_tof.d.addr = 0x29, g_tof.d.name = "vl53l0x", g_tof.d.present = 1;
-  g_tof.mm = 500;
-  tof_power_on();
-  pca_power_on();
-  for (int ch = 0; ch < 16; ++ch) {
-    g_pca.shown_on[ch] = pca_on(ch);
-    g_pca.shown_off[ch] = pca_off(ch);
-  }
-  g_pca.shown_mode1 = g_pca.reg[PCA_MODE1];
-  g_pca.shown_mode2 = g_pca.reg[PCA_MODE2];
-  g_pca.shown_pre = g_pca.reg[PCA_PRESCALE];
-  for (int i = 0; i < N_ENC; ++i) enc_init(&g_enc[i], i);
-  g_mpu.v[0] = 0, g_mpu.v[1] = 0, g_mpu.v[2] = 16384; /* 1 g on z at +-2 g */
-  g_mpu.v[3] = 0;
-  g_mpu.v[4] = 0, g_mpu.v[5] = 0, g_mpu.v[6] = 0;
-  mpu_power_on();
+  g_pca.setChangeLog(&g_pca_log);
+  g_tof.setDistanceMm(g_tof_mm);
+  g_tof.setSpadInfo(0x86);      /* 6 aperture reference SPADs */
+  g_tof.setMeasurementUs(0);    /* a range every timing budget the firmware programs */
+  for (int i = 0; i < N_ENC; ++i) g_enc[i].setRaw((uint16_t)(1000 + 1000 * i));
+  for (int i = 0; i < N_ENC; ++i) g_enc[i].setMagnitude(0x800);
+  imu_apply();
 }
 
 /* --at actions for the models; returns 0 if KEY is not an I2C one */
 static int i2c_action(const char* key, size_t klen, const char* v) {
+  sync_clock();
   if (klen == 4 && !strncmp(key, "enc", 3) && key[3] >= '1' && key[3] <= '3') {
-    enc_t* e = &g_enc[key[3] - '1'];
-    if (!strcmp(v, "off")) e->d.present = 0;
-    else if (!strcmp(v, "on")) e->d.present = 1;
-    else enc_set(e, (uint16_t)parse_num(v, "enc raw angle"));
+    emu::EmuAs5600& e = g_enc[key[3] - '1'];
+    if (!strcmp(v, "off")) set_answering(e, 0);
+    else if (!strcmp(v, "on")) set_answering(e, 1);
+    else e.setRaw((uint16_t)parse_num(v, "enc raw angle"));
     return 1;
   }
   if (klen == 4 && !strncmp(key, "mag", 3) && key[3] >= '1' && key[3] <= '3') {
-    enc_t* e = &g_enc[key[3] - '1'];
-    e->status = (uint8_t)parse_num(v, "AS5600 STATUS");
-    e->reg[0x0B] = e->status;
+    g_enc[key[3] - '1'].setStatus((uint8_t)parse_num(v, "AS5600 STATUS"));
     return 1;
   }
   if (klen == 3 && !strncmp(key, "pca", 3)) {
-    if (!strcmp(v, "reset")) pca_reset();
-    else if (!strcmp(v, "off")) g_pca.d.present = 0;
-    else if (!strcmp(v, "on")) g_pca.d.present = 1;
+    if (!strcmp(v, "reset")) {
+      g_pca.tick(g_clock.nanos());
+      g_pca.simulateReset();
+    } else if (!strcmp(v, "off")) set_answering(g_pca, 0);
+    else if (!strcmp(v, "on")) set_answering(g_pca, 1);
     else die("pca=reset|off|on, not '%s'", v);
     return 1;
   }
@@ -827,33 +502,31 @@ static int i2c_action(const char* key, size_t klen, const char* v) {
     return 1;
   }
   if (klen == 3 && !strncmp(key, "tof", 3)) {
-    if (!strcmp(v, "off")) g_tof.d.present = 0;
-    else if (!strcmp(v, "on")) g_tof.d.present = 1;
-    else g_tof.mm = (uint16_t)parse_num(v, "tof mm");
+    if (!strcmp(v, "off")) set_answering(g_tof, 0);
+    else if (!strcmp(v, "on")) set_answering(g_tof, 1);
+    else g_tof.setDistanceMm(g_tof_mm = (uint16_t)parse_num(v, "tof mm"));
     return 1;
   }
   if (klen == 3 && !strncmp(key, "imu", 3)) {
-    if (!strcmp(v, "off")) g_mpu.d.present = 0;
-    else if (!strcmp(v, "on")) g_mpu.d.present = 1;
+    if (!strcmp(v, "off")) set_answering(g_mpu, 0);
+    else if (!strcmp(v, "on")) set_answering(g_mpu, 1);
     else {
       int16_t x[6];
       if (sscanf(v, "%hd,%hd,%hd,%hd,%hd,%hd", &x[0], &x[1], &x[2], &x[3], &x[4], &x[5]) != 6)
         die("imu=AX,AY,AZ,GX,GY,GZ (raw counts), not '%s'", v);
-      g_mpu.v[0] = x[0], g_mpu.v[1] = x[1], g_mpu.v[2] = x[2];
-      g_mpu.v[4] = x[3], g_mpu.v[5] = x[4], g_mpu.v[6] = x[5];
-      mpu_load_data();
+      memcpy(g_imu_raw, x, sizeof x);
+      imu_apply();
     }
     return 1;
   }
   return 0;
 }
 
-static void report_dev(FILE* f, const i2c_dev_t* d, const char* sep) {
-  fprintf(f, "\"on\": %s, \"present\": %s, \"transactions\": %llu, \"wbytes\": %llu,"
-             " \"rbytes\": %llu%s",
-          d->on ? "true" : "false", d->present ? "true" : "false",
-          (unsigned long long)d->transactions, (unsigned long long)d->wbytes,
-          (unsigned long long)d->rbytes, sep);
+static void report_dev(FILE* f, const emu::Device& d, int on, const char* sep) {
+  fprintf(f, "\"on\": %s, \"present\": %s, \"transactions\": %u, \"wbytes\": %u,"
+             " \"rbytes\": %u%s",
+          on ? "true" : "false", d.faults.addrNack ? "false" : "true", d.transactions(),
+          d.bytesWritten(), d.bytesRead(), sep);
 }
 
 static void report_i2c_models(FILE* f) {
@@ -862,44 +535,42 @@ static void report_i2c_models(FILE* f) {
           (unsigned long long)g_i2c_acked, (unsigned long long)g_i2c_nacked,
           (unsigned long long)g_i2c_wbytes, (unsigned long long)g_i2c_rbytes);
   fprintf(f, "    \"pca9685\": {");
-  report_dev(f, &g_pca.d, ", ");
-  fprintf(f, "\"mode1\": %u, \"mode2\": %u, \"prescale\": %u, \"resets\": %llu,"
-             " \"prescale_blocked\": %llu, \"restart_early\": %llu, \"led_on\": [",
-          g_pca.reg[PCA_MODE1], g_pca.reg[PCA_MODE2], g_pca.reg[PCA_PRESCALE],
-          (unsigned long long)g_pca.resets, (unsigned long long)g_pca.prescale_blocked,
-          (unsigned long long)g_pca.restart_early);
-  for (int ch = 0; ch < 16; ++ch) fprintf(f, "%s%u", ch ? ", " : "", pca_on(ch));
+  report_dev(f, g_pca, g_pca_on, ", ");
+  fprintf(f, "\"mode1\": %u, \"mode2\": %u, \"prescale\": %u, \"resets\": %u,"
+             " \"prescale_blocked\": %u, \"restart_early\": %u, \"led_on\": [",
+          g_pca.mode1(), g_pca.mode2(), g_pca.prescale(), g_pca.resets(),
+          g_pca.prescaleWritesIgnored(), g_pca.earlyRestarts());
+  for (uint8_t ch = 0; ch < 16; ++ch) fprintf(f, "%s%u", ch ? ", " : "", g_pca.onCount(ch));
   fprintf(f, "], \"led_off\": [");
-  for (int ch = 0; ch < 16; ++ch) fprintf(f, "%s%u", ch ? ", " : "", pca_off(ch));
+  for (uint8_t ch = 0; ch < 16; ++ch) fprintf(f, "%s%u", ch ? ", " : "", g_pca.offCount(ch));
   fprintf(f, "], \"reg_writes\": {");
   int first = 1;
   for (int r = 0; r < 256; ++r)
-    if (g_pca.reg_writes[r]) {
-      fprintf(f, "%s\"0x%02X\": %llu", first ? "" : ", ", r, (unsigned long long)g_pca.reg_writes[r]);
+    if (g_pca.regWrites((uint8_t)r)) {
+      fprintf(f, "%s\"0x%02X\": %u", first ? "" : ", ", r, g_pca.regWrites((uint8_t)r));
       first = 0;
     }
   fprintf(f, "}},\n    \"tca9548a\": {");
-  report_dev(f, &g_mux.d, ", ");
-  fprintf(f, "\"ctrl\": %u, \"selects\": %llu},\n    \"as5600\": [", g_mux.ctrl,
-          (unsigned long long)g_mux.selects);
+  report_dev(f, g_mux, g_mux_on, ", ");
+  fprintf(f, "\"ctrl\": %u, \"selects\": %u},\n    \"as5600\": [", g_mux.mask(), g_mux.maskWrites());
   for (int i = 0; i < N_ENC; ++i) {
     fprintf(f, "%s{\"channel\": %d, ", i ? ", " : "", i + 1);
-    g_enc[i].d.on = g_enc_on;
-    report_dev(f, &g_enc[i].d, ", ");
-    fprintf(f, "\"raw\": %u}", g_enc[i].raw);
+    report_dev(f, g_enc[i], g_enc_on, ", ");
+    fprintf(f, "\"raw\": %u}", g_enc[i].raw());
   }
   fprintf(f, "],\n    \"mpu9250\": {");
-  report_dev(f, &g_mpu.d, ", ");
-  fprintf(f, "\"pwr_mgmt_1\": %u, \"config\": [%u, %u, %u, %u, %u]},\n", g_mpu.reg[0x6B],
-          g_mpu.reg[0x19], g_mpu.reg[0x1A], g_mpu.reg[0x1B], g_mpu.reg[0x1C], g_mpu.reg[0x1D]);
+  report_dev(f, g_mpu, g_mpu_on, ", ");
+  fprintf(f, "\"pwr_mgmt_1\": %u, \"config\": [%u, %u, %u, %u, %u]},\n", g_mpu.reg(0x6B),
+          g_mpu.reg(0x19), g_mpu.reg(0x1A), g_mpu.reg(0x1B), g_mpu.reg(0x1C), g_mpu.reg(0x1D));
   fprintf(f, "    \"vl53l0x\": {");
-  report_dev(f, &g_tof.d, ", ");
-  fprintf(f, "\"mode\": %d, \"mm\": %u, \"starts\": %llu, \"ranges\": %llu, \"clears\": %llu,"
-             " \"final_timeout\": %u, \"sequence\": %u, \"spad_map\": [%u, %u, %u, %u, %u, %u]},\n",
-          g_tof.mode, g_tof.mm, (unsigned long long)g_tof.starts, (unsigned long long)g_tof.ranges,
-          (unsigned long long)g_tof.clears, (unsigned)(g_tof.reg[0][0x71] << 8 | g_tof.reg[0][0x72]),
-          g_tof.reg[0][0x01], g_tof.reg[0][0xB0], g_tof.reg[0][0xB1], g_tof.reg[0][0xB2],
-          g_tof.reg[0][0xB3], g_tof.reg[0][0xB4], g_tof.reg[0][0xB5]);
+  report_dev(f, g_tof, g_tof_on, ", ");
+  fprintf(f, "\"mode\": %u, \"mm\": %u, \"starts\": %u, \"ranges\": %u, \"clears\": %u,"
+             " \"final_timeout\": %u, \"sequence\": %u, \"budget_us\": %u,"
+             " \"spad_map\": [%u, %u, %u, %u, %u, %u]},\n",
+          g_tof.mode(), g_tof_mm, g_tof.starts(), g_tof.measurements(), g_tof.clears(),
+          (unsigned)(g_tof.reg(0, 0x71) << 8 | g_tof.reg(0, 0x72)), g_tof.reg(0, 0x01),
+          g_tof.budgetUs(), g_tof.reg(0, 0xB0), g_tof.reg(0, 0xB1), g_tof.reg(0, 0xB2),
+          g_tof.reg(0, 0xB3), g_tof.reg(0, 0xB4), g_tof.reg(0, 0xB5));
   /* register-level history: [ms, kind, channel, a, b] (L: on, off; M/P/2: value) */
   fprintf(f, "    \"log_dropped\": %u, \"log\": [", g_i2c_log_dropped);
   for (uint32_t k = 0; k < g_i2c_log_len; ++k) {
@@ -909,41 +580,21 @@ static void report_i2c_models(FILE* f) {
   fprintf(f, "]},\n");
 }
 
-/* ------------------------------------------------------------------ LAN9252 model */
+/* ------------------------------------------------------------------ LAN9252 */
 
+/* --esc lan9252: the project's LAN9252 PDI model (firmware/lib/emu_esc) behind CS, on
+   the harness's ESC core memory (registers + process RAM 0x1000..0x2FFF), which the
+   --al / --wd / --at actions play the EtherCAT master on. */
 enum { ESC_NONE = 0, ESC_FF = 1, ESC_LAN9252 = 2 };
 
 #define CORE_SIZE 0x3000u
-#define FIFO_MAX 64u
 
 typedef struct {
   int mode;
-  int present;      /* esc=off makes the chip silent */
+  int present;      /* esc=off: the chip vanishes (nothing drives MISO: bytes read 0x00) */
   int cs_high;      /* current CS level */
-  uint32_t nbyte;   /* bytes exchanged since CS went low */
-  uint8_t cmd;
-  uint16_t addr;
-  uint8_t stage[4]; /* register write staging (one DWORD) */
-  uint64_t ready_cycle;
-  uint64_t ready_delay_cycles;
-  uint32_t csr_data, csr_cmd;
-  uint32_t rd_addrlen, wr_addrlen;
-  uint8_t rd_fifo[FIFO_MAX];
-  uint32_t rd_len, rd_pos;
-  int rd_active;
-  uint8_t wr_fifo[FIFO_MAX];
-  uint32_t wr_len, wr_pos;
-  uint16_t wr_addr;
-  int wr_active;
   uint8_t core[CORE_SIZE];
-  /* stats */
-  uint64_t bytes, transactions, digital_resets, byte_test_reads, byte_test_ok_reads;
-  uint64_t hwcfg_ready_reads, csr_reads, csr_writes, pram_reads, pram_writes, bad_cmds;
-  uint64_t al_reads;
-  uint8_t last_inputs[FIFO_MAX];
-  uint32_t last_inputs_len;
-  uint16_t last_inputs_addr;
-  uint64_t last_inputs_cycle;
+  uint64_t bytes, transactions;
   /* heartbeat generator */
   uint16_t hb_addr;
   uint64_t hb_period, hb_next;
@@ -951,8 +602,9 @@ typedef struct {
   uint64_t hb_count;
 } lan_t;
 
-static lan_t g_lan;
-static avr_irq_t* g_spi_in;
+BOARD lan_t g_lan;
+BOARD emu::EmuEsc g_esc(g_clock);
+BOARD avr_irq_t* g_spi_in;
 
 static uint32_t core_get(uint16_t addr, uint32_t size) {
   uint32_t v = 0;
@@ -970,206 +622,25 @@ static void core_put(uint16_t addr, uint32_t size, uint32_t v) {
   }
 }
 
-static int lan_ready(void) { return g_avr->cycle >= g_lan.ready_cycle; }
-
-static void lan_pdi_reset(void) {
-  g_lan.csr_data = g_lan.csr_cmd = 0;
-  g_lan.rd_addrlen = g_lan.wr_addrlen = 0;
-  g_lan.rd_active = g_lan.wr_active = 0;
-  g_lan.rd_len = g_lan.rd_pos = g_lan.wr_len = g_lan.wr_pos = 0;
-  g_lan.ready_cycle = g_avr->cycle + g_lan.ready_delay_cycles;
-}
-
-static uint32_t dwords(uint32_t len) { return (len + 3u) / 4u; }
-
-static uint32_t lan_reg_read(uint16_t reg) {
-  switch (reg) {
-    case 0x0050:
-      return 0x92520001u; /* ID_REV: LAN9252 rev 1 */
-    case 0x0064:
-      ++g_lan.byte_test_reads;
-      if (!lan_ready()) return 0;
-      ++g_lan.byte_test_ok_reads;
-      return 0x87654321u;
-    case 0x0074:
-      if (!lan_ready()) return 0;
-      ++g_lan.hwcfg_ready_reads;
-      return 1u << 27;
-    case 0x0300:
-      return g_lan.csr_data;
-    case 0x0304:
-      return g_lan.csr_cmd; /* accesses complete at once: busy always reads 0 */
-    case 0x0308:
-      return g_lan.rd_addrlen;
-    case 0x030C: {
-      if (!g_lan.rd_active) return 0;
-      uint32_t left = g_lan.rd_len > g_lan.rd_pos ? g_lan.rd_len - g_lan.rd_pos : 0;
-      uint32_t n = dwords(left);
-      if (n > 16) n = 16;
-      return (1u << 31) | (n << 8) | (n ? 1u : 0u);
-    }
-    case 0x0310:
-      return g_lan.wr_addrlen;
-    case 0x0314: {
-      if (!g_lan.wr_active) return 0;
-      uint32_t used = dwords(g_lan.wr_pos);
-      uint32_t space = used >= 16 ? 0 : 16 - used;
-      return (1u << 31) | (space << 8) | (space ? 1u : 0u);
-    }
-    default:
-      return 0;
-  }
-}
-
-static void lan_reg_write(uint16_t reg, uint32_t v) {
-  switch (reg) {
-    case 0x01F8:
-      if (v & 1u) {
-        ++g_lan.digital_resets;
-        lan_pdi_reset();
-      }
-      return;
-    case 0x0300:
-      g_lan.csr_data = v;
-      return;
-    case 0x0304: {
-      g_lan.csr_cmd = v & ~(1u << 31);
-      if (!(v & (1u << 31))) return;
-      uint16_t a = (uint16_t)(v & 0xFFFFu);
-      uint32_t size = (v >> 16) & 7u;
-      if (size != 1 && size != 2 && size != 4) size = 4;
-      if (v & (1u << 30)) {
-        ++g_lan.csr_reads;
-        if (a == 0x0130) ++g_lan.al_reads;
-        g_lan.csr_data = core_get(a, size);
-      } else {
-        ++g_lan.csr_writes;
-        core_put(a, size, g_lan.csr_data);
-      }
-      return;
-    }
-    case 0x0308:
-      g_lan.rd_addrlen = v;
-      return;
-    case 0x030C:
-      if (v & (1u << 30)) { /* abort */
-        g_lan.rd_active = 0;
-        g_lan.rd_len = g_lan.rd_pos = 0;
-      } else if (v & (1u << 31)) {
-        uint16_t a = (uint16_t)(g_lan.rd_addrlen & 0xFFFFu);
-        uint32_t len = (g_lan.rd_addrlen >> 16) & 0x3FFFu;
-        if (len > FIFO_MAX) len = FIFO_MAX;
-        uint32_t padded = dwords(len) * 4u;
-        for (uint32_t i = 0; i < padded; ++i)
-          g_lan.rd_fifo[i] = (uint8_t)core_get((uint16_t)(a + i), 1);
-        g_lan.rd_len = padded;
-        g_lan.rd_pos = 0;
-        g_lan.rd_active = len > 0;
-        ++g_lan.pram_reads;
-      }
-      return;
-    case 0x0310:
-      g_lan.wr_addrlen = v;
-      return;
-    case 0x0314:
-      if (v & (1u << 30)) {
-        g_lan.wr_active = 0;
-        g_lan.wr_len = g_lan.wr_pos = 0;
-      } else if (v & (1u << 31)) {
-        g_lan.wr_addr = (uint16_t)(g_lan.wr_addrlen & 0xFFFFu);
-        g_lan.wr_len = (g_lan.wr_addrlen >> 16) & 0x3FFFu;
-        if (g_lan.wr_len > FIFO_MAX) g_lan.wr_len = FIFO_MAX;
-        g_lan.wr_pos = 0;
-        g_lan.wr_active = g_lan.wr_len > 0;
-      }
-      return;
-    default:
-      return;
-  }
-}
-
-static void lan_wr_fifo_push(uint8_t b) {
-  if (!g_lan.wr_active) return;
-  if (g_lan.wr_pos < FIFO_MAX) g_lan.wr_fifo[g_lan.wr_pos] = b;
-  ++g_lan.wr_pos;
-  if (g_lan.wr_pos >= g_lan.wr_len) { /* complete: commit, padding bytes are ignored */
-    for (uint32_t i = 0; i < g_lan.wr_len; ++i)
-      core_put((uint16_t)(g_lan.wr_addr + i), 1, g_lan.wr_fifo[i]);
-    memcpy(g_lan.last_inputs, g_lan.wr_fifo, g_lan.wr_len);
-    g_lan.last_inputs_len = g_lan.wr_len;
-    g_lan.last_inputs_addr = g_lan.wr_addr;
-    g_lan.last_inputs_cycle = g_avr->cycle;
-    ++g_lan.pram_writes;
-    g_lan.wr_active = 0;
-  }
-}
-
-static uint8_t lan_rd_fifo_pop(void) {
-  if (!g_lan.rd_active || g_lan.rd_pos >= g_lan.rd_len) return 0;
-  uint8_t b = g_lan.rd_fifo[g_lan.rd_pos++];
-  if (g_lan.rd_pos >= g_lan.rd_len) g_lan.rd_active = 0;
-  return b;
-}
-
-/* One SPI byte while CS is low: mosi in, returns MISO for the same 8 clocks. */
-static uint8_t lan_spi_byte(uint8_t mosi) {
-  uint32_t n = g_lan.nbyte++;
-  ++g_lan.bytes;
-  if (n == 0) {
-    g_lan.cmd = mosi;
-    if (mosi != 0x02 && mosi != 0x03) ++g_lan.bad_cmds;
-    return 0xFF;
-  }
-  if (n == 1) {
-    g_lan.addr = (uint16_t)mosi << 8;
-    return 0xFF;
-  }
-  if (n == 2) {
-    g_lan.addr |= mosi;
-    return 0xFF;
-  }
-  uint16_t a = (uint16_t)(g_lan.addr + (n - 3));
-  if (g_lan.cmd == 0x03) {
-    if (a < 0x0020) return lan_rd_fifo_pop();
-    if (a < 0x0040) return 0;
-    return (uint8_t)(lan_reg_read((uint16_t)(a & ~3u)) >> (8 * (a & 3u)));
-  }
-  if (g_lan.cmd == 0x02) {
-    if (a >= 0x0020 && a < 0x0040) {
-      lan_wr_fifo_push(mosi);
-    } else if (a >= 0x0040) {
-      g_lan.stage[a & 3u] = mosi;
-      if ((a & 3u) == 3u)
-        lan_reg_write((uint16_t)(a & ~3u), (uint32_t)g_lan.stage[0] | (uint32_t)g_lan.stage[1] << 8 |
-                                               (uint32_t)g_lan.stage[2] << 16 |
-                                               (uint32_t)g_lan.stage[3] << 24);
-    }
-    return 0xFF;
-  }
-  return 0xFF;
-}
-
 /* MISO for one byte the master clocks out (called at the SPDR write). */
 static uint8_t spi_miso(uint8_t mosi, int* driven) {
   *driven = 1;
   if (g_lan.mode == ESC_FF) return 0xFF;
-  if (g_lan.mode == ESC_LAN9252 && !g_lan.cs_high && g_lan.present) return lan_spi_byte(mosi);
+  if (g_lan.mode == ESC_LAN9252 && !g_lan.cs_high && g_lan.present) {
+    ++g_lan.bytes;
+    sync_clock();
+    return g_esc.transfer(mosi);
+  }
   *driven = 0;
   return 0x00; /* nobody drives MISO: the byte reads 0x00 */
 }
 
-/* Fast SPI (default). simavr 1.6 completes every master transfer after a fixed 100 us
-   whatever the clock divider (checked: ~1630 cycles per SPI.transfer at 8 MHz), which
-   makes each LAN9252 access ~50x slower than on the board. The harness therefore
-   watches SPDR writes itself and completes the transfer after --spi-cycles (default
-   16 = 8 bits at fosc/2 = 8 MHz) by raising the SPI input IRQ (sets SPDR and SPIF);
-   simavr's own late completion still arrives 100 us after a burst and is ignored. */
 #define SPCR_ADDR 0x4C
 #define SPDR_ADDR 0x4E
-static int g_fast_spi = 1;
-static uint32_t g_spi_cycles = 16;
-static uint8_t g_spi_pending;
-static uint64_t g_spi_fast_bytes;
+BOARD int g_fast_spi = 1;
+BOARD uint32_t g_spi_cycles = 16;
+BOARD uint8_t g_spi_pending;
+BOARD uint64_t g_spi_fast_bytes;
 
 static avr_cycle_count_t spi_done(struct avr_t* avr, avr_cycle_count_t when, void* param) {
   (void)avr;
@@ -1206,15 +677,19 @@ static void cs_hook(struct avr_irq_t* irq, uint32_t value, void* param) {
   int high = value != 0;
   if (high == g_lan.cs_high) return;
   g_lan.cs_high = high;
+  if (g_lan.mode != ESC_LAN9252 || !g_lan.present) return;
+  sync_clock();
   if (!high) {
-    g_lan.nbyte = 0;
     ++g_lan.transactions;
+    g_esc.select();
+  } else {
+    g_esc.deselect();
   }
 }
 
 #define MAX_RESETS 64
-static uint64_t g_reset_cycle[MAX_RESETS];
-static uint32_t g_resets;
+BOARD uint64_t g_reset_cycle[MAX_RESETS];
+BOARD uint32_t g_resets;
 
 /* Bootloader hand-over (--boot): what the board's bootloader leaves for the application
    at every reset, applied when the core is back at the reset vector.
@@ -1229,8 +704,8 @@ static uint32_t g_resets;
    The power-on at cycle 0 sets PORF first. --at MS:wdreset resets the core as the
    watchdog does (MCUSR = WDRF). */
 enum { BOOT_NONE = 0, BOOT_OPTIBOOT, BOOT_OPTIBOOT44, BOOT_STK500V2 };
-static int g_boot = BOOT_NONE;
-static uint32_t g_boot_handovers;
+BOARD int g_boot = BOOT_NONE;
+BOARD uint32_t g_boot_handovers;
 #define MCUSR_ADDR 0x54
 #define MCUSR_WDRF 0x08
 
@@ -1258,12 +733,12 @@ typedef struct {
   uint64_t cycle;
   char* action;
 } ev_t;
-static ev_t* g_ev;
-static size_t g_ev_len, g_ev_pos;
+BOARD ev_t* g_ev;
+BOARD size_t g_ev_len, g_ev_pos;
 
 static int ev_cmp(const void* a, const void* b) {
-  const ev_t* x = a;
-  const ev_t* y = b;
+  const ev_t* x = (const ev_t*)a;
+  const ev_t* y = (const ev_t*)b;
   return x->cycle < y->cycle ? -1 : x->cycle > y->cycle;
 }
 
@@ -1278,7 +753,7 @@ static void queue_uart(const char* text) {
     }
     if (g_rx_len == g_rx_cap) {
       g_rx_cap = g_rx_cap ? 2 * g_rx_cap : 256;
-      g_rx = realloc(g_rx, g_rx_cap * sizeof *g_rx);
+      g_rx = (rx_byte_t*)realloc(g_rx, g_rx_cap * sizeof *g_rx);
       if (!g_rx) die("out of memory");
     }
     t += g_freq / 10000; /* 100 us per byte (115200 baud needs 87 us) */
@@ -1355,20 +830,20 @@ typedef struct {
   size_t long_n;
   size_t iv_len, iv_cap;
 } wdr_site_t;
-static wdr_site_t g_wdr[MAX_WDR_PCS];
-static int g_wdr_sites;
+BOARD wdr_site_t g_wdr[MAX_WDR_PCS];
+BOARD int g_wdr_sites;
 
 /* Long-iteration profile: the PC is sampled every PROF_PERIOD cycles into a ring; when
    a main-loop iteration ends after more than 2 ms, the samples of that iteration are
    added to a histogram of PCs, reported per function (ELF symbols) at the end. */
 #define PROF_PERIOD 128u
 #define PROF_RING 8192u /* 65 ms at 16 MHz */
-static uint32_t g_prof_ring[PROF_RING];
-static uint64_t g_prof_n;          /* samples taken */
-static uint64_t g_prof_mark;       /* g_prof_n at the previous main-loop WDR */
-static uint64_t g_prof_next;       /* cycle of the next sample */
-static uint32_t* g_prof_hist;      /* per flash byte address / 2 */
-static uint64_t g_prof_total;
+BOARD uint32_t g_prof_ring[PROF_RING];
+BOARD uint64_t g_prof_n;          /* samples taken */
+BOARD uint64_t g_prof_mark;       /* g_prof_n at the previous main-loop WDR */
+BOARD uint64_t g_prof_next;       /* cycle of the next sample */
+BOARD uint32_t* g_prof_hist;      /* per flash byte address / 2 */
+BOARD uint64_t g_prof_total;
 
 static void prof_fold(void) {
   uint64_t from = g_prof_mark;
@@ -1380,7 +855,12 @@ static void prof_fold(void) {
   }
 }
 
+BOARD int g_loop_stats = 1;   /* the library only counts WDRs: no intervals, no profile */
+BOARD uint64_t g_wdr_total;
+
 static void note_wdr(uint32_t pc) {
+  ++g_wdr_total;
+  if (!g_loop_stats) return;
   int i;
   for (i = 0; i < g_wdr_sites; ++i)
     if (g_wdr[i].pc == pc) break;
@@ -1394,7 +874,7 @@ static void note_wdr(uint32_t pc) {
     wdr_site_t* s = &g_wdr[i];
     if (s->iv_len == s->iv_cap) {
       s->iv_cap = s->iv_cap ? 2 * s->iv_cap : 1024;
-      s->iv = realloc(s->iv, s->iv_cap * sizeof *s->iv);
+      s->iv = (uint64_t*)realloc(s->iv, s->iv_cap * sizeof *s->iv);
       if (!s->iv) die("out of memory");
     }
     s->iv[s->iv_len++] = g_avr->cycle - s->last;
@@ -1413,7 +893,7 @@ static int u64_cmp(const void* a, const void* b) {
   return x < y ? -1 : x > y;
 }
 
-static uint32_t g_wd_log_msgs;
+BOARD uint32_t g_wd_log_msgs;
 
 static void logger(avr_t* avr, const int level, const char* fmt, va_list ap) {
   char buf[512];
@@ -1455,8 +935,8 @@ typedef struct {
 } prof_fn_t;
 
 static int prof_cmp(const void* a, const void* b) {
-  const prof_fn_t* x = a;
-  const prof_fn_t* y = b;
+  const prof_fn_t* x = (const prof_fn_t*)a;
+  const prof_fn_t* y = (const prof_fn_t*)b;
   return x->n < y->n ? 1 : x->n > y->n ? -1 : 0;
 }
 
@@ -1465,7 +945,7 @@ static void report_profile(FILE* report, elf_firmware_t* f) {
                   " \"top\": [", (unsigned long long)g_prof_total, PROF_PERIOD);
   if (g_prof_hist && g_prof_total) {
     size_t cap = 256, len = 0;
-    prof_fn_t* fns = calloc(cap, sizeof *fns);
+    prof_fn_t* fns = (prof_fn_t*)calloc(cap, sizeof *fns);
     for (uint32_t w = 0; w <= g_avr->flashend / 2 && fns; ++w) {
       if (!g_prof_hist[w]) continue;
       uint32_t base;
@@ -1476,7 +956,7 @@ static void report_profile(FILE* report, elf_firmware_t* f) {
       if (k == len) {
         if (len == cap) {
           cap *= 2;
-          fns = realloc(fns, cap * sizeof *fns);
+          fns = (prof_fn_t*)realloc(fns, cap * sizeof *fns);
           if (!fns) break;
         }
         fns[len].name = name;
@@ -1498,6 +978,142 @@ static void report_profile(FILE* report, elf_firmware_t* f) {
   fprintf(report, "]},\n");
 }
 
+/* the struct layout depends on ELF_SYMBOLS; give the library room either way */
+BOARD union {
+  elf_firmware_t f;
+  uint8_t pad[sizeof(elf_firmware_t) + 4096];
+} g_fw;
+
+/* Load the image into a new core and attach the hooks and models (--i2c chosen before). */
+static void board_setup(const char* mcu, const char* elf, int esc_mode, unsigned long ready_us,
+                        const char* cs_spec, int verbose) {
+  avr_global_logger_set(logger);
+
+  memset(&g_fw, 0, sizeof g_fw);
+  if (elf_read_firmware(elf, &g_fw.f) != 0) die("cannot read ELF '%s'", elf);
+  g_fw.f.frequency = (uint32_t)g_freq;
+  snprintf(g_fw.f.mmcu, sizeof g_fw.f.mmcu, "%s", mcu);
+
+  g_avr = avr_make_mcu_by_name(mcu);
+  if (!g_avr) die("unknown MCU '%s'", mcu);
+  avr_init(g_avr);
+  g_avr->log = verbose ? (verbose > 1 ? LOG_TRACE : LOG_WARNING) : LOG_ERROR;
+  avr_load_firmware(g_avr, &g_fw.f);
+  g_avr->frequency = (uint32_t)g_freq;
+  g_avr->sleep = no_sleep; /* never pace to wall-clock time */
+  g_prof_hist = (uint32_t*)calloc(g_avr->flashend / 2 + 1, sizeof *g_prof_hist);
+
+  /* UART0: capture TX, no console echo, no host-side sleeping while the AVR polls */
+  uint32_t uflags = 0;
+  avr_ioctl(g_avr, AVR_IOCTL_UART_GET_FLAGS('0'), &uflags);
+  uflags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
+  avr_ioctl(g_avr, AVR_IOCTL_UART_SET_FLAGS('0'), &uflags);
+  avr_irq_register_notify(avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
+                          uart_tx_hook, 0);
+  g_uart_in = avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+
+  avr_irq_t* twi_out = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT);
+  if (!twi_out) twi_out = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_OUTPUT);
+  if (twi_out) {
+    twi_out->flags &= (uint8_t)~IRQ_FLAG_FILTERED; /* equal consecutive bytes must arrive */
+    avr_irq_register_notify(twi_out, twi_out_hook, 0);
+  }
+  g_twi_in = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_INPUT);
+  if (!g_twi_in) g_twi_in = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_INPUT);
+  if (g_twi_in) g_twi_in->flags &= (uint8_t)~IRQ_FLAG_FILTERED;
+  else if (g_i2c_models) die("no TWI input IRQ on %s", mcu);
+  for (avr_io_t* io = g_avr->io_port; io; io = io->next)
+    if (io->kind && !strcmp(io->kind, "twi")) g_twi = (avr_twi_t*)io;
+  if (g_twi_real && !g_twi) die("no TWI on %s", mcu);
+  if (g_twi_fix || g_twi_real) avr_register_io_write(g_avr, TWCR_ADDR, twcr_write_hook, 0);
+  /* SCL: Mega D21 = PD0, Uno A5 = PC5 */
+  if (!strcmp(mcu, "atmega2560") || !strcmp(mcu, "atmega1280"))
+    g_scl_pin = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 0);
+  else
+    g_scl_pin = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ('C'), 5);
+  avr_irq_t* twi_st = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_STATUS);
+  if (!twi_st) twi_st = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_STATUS);
+  if (twi_st) {
+    twi_st->flags &= (uint8_t)~IRQ_FLAG_FILTERED;
+    avr_irq_register_notify(twi_st, twi_status_hook, 0);
+  }
+
+  memset(&g_lan, 0, sizeof g_lan);
+  g_lan.mode = esc_mode;
+  g_lan.present = 1;
+  g_lan.cs_high = 1;
+  /* the chip is ready at power-on; a digital reset (RESET_CTL) takes --ready-us */
+  g_esc.setResetDelayUs(0);
+  g_esc.powerOn();
+  g_esc.setResetDelayUs((uint32_t)ready_us);
+  g_esc.attachMemory(g_lan.core, CORE_SIZE);
+  {
+    char port;
+    unsigned pin;
+    if (cs_spec) {
+      if (sscanf(cs_spec, "%c:%u", &port, &pin) != 2 || pin > 7) die("--cs PORT:PIN, e.g. H:6");
+    } else if (!strcmp(mcu, "atmega2560") || !strcmp(mcu, "atmega1280")) {
+      port = 'H', pin = 6; /* Mega D9 = PH6 */
+    } else {
+      port = 'B', pin = 1; /* Uno D9 = PB1 */
+    }
+    avr_irq_t* cs = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ(toupper((unsigned char)port)), (int)pin);
+    /* the cores declare SPI without a name (0); newer ones use '0' */
+    g_spi_in = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_INPUT);
+    avr_irq_t* spi_out = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_OUTPUT);
+    if (!g_spi_in || !spi_out) {
+      g_spi_in = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ('0'), SPI_IRQ_INPUT);
+      spi_out = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ('0'), SPI_IRQ_OUTPUT);
+    }
+    if (!cs || !g_spi_in || !spi_out) die("no SPI0 / CS port IRQs on %s", mcu);
+    g_spi_in->flags &= (uint8_t)~IRQ_FLAG_FILTERED; /* equal consecutive bytes must arrive */
+    avr_irq_register_notify(cs, cs_hook, 0);
+    avr_irq_register_notify(spi_out, spi_out_hook, 0);
+    if (g_fast_spi) avr_register_io_write(g_avr, SPDR_ADDR, spdr_write_hook, 0);
+  }
+
+  boot_install();
+}
+
+/* Run the core up to end_cycle, one avr_run() step at a time with what the harness does
+   between steps; NULL when there, else why the run ended early. One call per stretch keeps
+   the thread_local state's addresses out of the per-instruction path. */
+static const char* board_run(uint64_t end_cycle, double wall_limit_s) {
+  avr_t* const avr = g_avr;
+  const double t0 = wall_limit_s > 0 ? now_wall() : 0.0;
+  uint64_t steps = 0;
+  while (avr->cycle < end_cycle) {
+    const uint32_t pc = avr->pc;
+    if (avr->state == cpu_Running && pc + 1 < avr->flashend + 1u && avr->flash[pc] == 0xA8 &&
+        avr->flash[pc + 1] == 0x95)
+      note_wdr(pc);
+    if (g_loop_stats && avr->cycle >= g_prof_next) {
+      g_prof_ring[g_prof_n++ % PROF_RING] = pc;
+      g_prof_next = avr->cycle + PROF_PERIOD;
+    }
+    const int st = avr_run(avr);
+    if (st == cpu_Done || st == cpu_Crashed) return st == cpu_Done ? "done" : "crashed";
+    if (avr->pc == 0 && avr->cycle > 0) {
+      if (g_resets < MAX_RESETS) g_reset_cycle[g_resets] = avr->cycle;
+      ++g_resets;
+      boot_handover();
+    }
+    while (g_ev_pos < g_ev_len && avr->cycle >= g_ev[g_ev_pos].cycle)
+      run_action(g_ev[g_ev_pos++].action);
+    while (g_rx_pos < g_rx_len && avr->cycle >= g_rx[g_rx_pos].cycle)
+      avr_raise_irq(g_uart_in, g_rx[g_rx_pos++].byte);
+    if (g_lan.hb_on && avr->cycle >= g_lan.hb_next) {
+      core_put(g_lan.hb_addr, 2, (core_get(g_lan.hb_addr, 2) + 1u) & 0xFFFFu);
+      g_lan.hb_next += g_lan.hb_period;
+      ++g_lan.hb_count;
+    }
+    if (wall_limit_s > 0 && (++steps & 0xFFFFF) == 0 && now_wall() - t0 > wall_limit_s)
+      return "wall-limit";
+  }
+  return 0;
+}
+
+#ifndef CC_SIMAVR_LIB
 /* ------------------------------------------------------------------ main */
 
 static void usage(void) {
@@ -1509,7 +1125,7 @@ static void usage(void) {
           "                 [--twi-timing real|simavr] [--boot none|optiboot|optiboot44|stk500v2]\n"
           "                 [--i2c pca9685,tca9548a,as5600,mpu9250,vl53l0x]\n"
           "                 [--wall-limit S] [-v] firmware.elf\n"
-          "see the header of tools/simavr/cc_simavr.c for the actions\n");
+          "see the header of tools/simavr/cc_simavr.cpp for the actions\n");
   exit(2);
 }
 
@@ -1574,7 +1190,7 @@ int main(int argc, char** argv) {
       const char* colon = strchr(spec, ':');
       if (!colon) die("--at MS:ACTION, not '%s'", spec);
       double t = atof(spec);
-      g_ev = realloc(g_ev, (g_ev_len + 1) * sizeof *g_ev);
+      g_ev = (ev_t*)realloc(g_ev, (g_ev_len + 1) * sizeof *g_ev);
       if (!g_ev) die("out of memory");
       g_ev[g_ev_len].cycle = (uint64_t)(t * (double)g_freq / 1000.0);
       g_ev[g_ev_len].action = strdup(colon + 1);
@@ -1598,132 +1214,13 @@ int main(int argc, char** argv) {
   FILE* report = report_path ? fopen(report_path, "w") : stderr;
   if (!report) die("cannot open report: %s", strerror(errno));
 
-  avr_global_logger_set(logger);
-
-  /* the struct layout depends on ELF_SYMBOLS; give the library room either way */
-  static union {
-    elf_firmware_t f;
-    uint8_t pad[sizeof(elf_firmware_t) + 4096];
-  } fw;
-  memset(&fw, 0, sizeof fw);
-  if (elf_read_firmware(elf, &fw.f) != 0) die("cannot read ELF '%s'", elf);
-  fw.f.frequency = (uint32_t)g_freq;
-  snprintf(fw.f.mmcu, sizeof fw.f.mmcu, "%s", mcu);
-
-  g_avr = avr_make_mcu_by_name(mcu);
-  if (!g_avr) die("unknown MCU '%s'", mcu);
-  avr_init(g_avr);
-  g_avr->log = verbose ? (verbose > 1 ? LOG_TRACE : LOG_WARNING) : LOG_ERROR;
-  avr_load_firmware(g_avr, &fw.f);
-  g_avr->frequency = (uint32_t)g_freq;
-  g_avr->sleep = no_sleep; /* never pace to wall-clock time */
-  g_prof_hist = calloc(g_avr->flashend / 2 + 1, sizeof *g_prof_hist);
-
-  /* UART0: capture TX, no console echo, no host-side sleeping while the AVR polls */
-  uint32_t uflags = 0;
-  avr_ioctl(g_avr, AVR_IOCTL_UART_GET_FLAGS('0'), &uflags);
-  uflags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
-  avr_ioctl(g_avr, AVR_IOCTL_UART_SET_FLAGS('0'), &uflags);
-  avr_irq_register_notify(avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
-                          uart_tx_hook, 0);
-  g_uart_in = avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
-
-  avr_irq_t* twi_out = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT);
-  if (!twi_out) twi_out = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_OUTPUT);
-  if (twi_out) {
-    twi_out->flags &= (uint8_t)~IRQ_FLAG_FILTERED; /* equal consecutive bytes must arrive */
-    avr_irq_register_notify(twi_out, twi_out_hook, 0);
-  }
-  g_twi_in = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_INPUT);
-  if (!g_twi_in) g_twi_in = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_INPUT);
-  if (g_twi_in) g_twi_in->flags &= (uint8_t)~IRQ_FLAG_FILTERED;
-  else if (g_i2c_models) die("no TWI input IRQ on %s", mcu);
-  for (avr_io_t* io = g_avr->io_port; io; io = io->next)
-    if (io->kind && !strcmp(io->kind, "twi")) g_twi = (avr_twi_t*)io;
-  if (g_twi_real && !g_twi) die("no TWI on %s", mcu);
-  if (g_twi_fix || g_twi_real) avr_register_io_write(g_avr, TWCR_ADDR, twcr_write_hook, 0);
-  /* SCL: Mega D21 = PD0, Uno A5 = PC5 */
-  if (!strcmp(mcu, "atmega2560") || !strcmp(mcu, "atmega1280"))
-    g_scl_pin = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 0);
-  else
-    g_scl_pin = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ('C'), 5);
-  avr_irq_t* twi_st = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_STATUS);
-  if (!twi_st) twi_st = avr_io_getirq(g_avr, AVR_IOCTL_TWI_GETIRQ('0'), TWI_IRQ_STATUS);
-  if (twi_st) {
-    twi_st->flags &= (uint8_t)~IRQ_FLAG_FILTERED;
-    avr_irq_register_notify(twi_st, twi_status_hook, 0);
-  }
-
-  memset(&g_lan, 0, sizeof g_lan);
-  g_lan.mode = esc_mode;
-  g_lan.present = 1;
-  g_lan.cs_high = 1;
-  g_lan.ready_delay_cycles = (uint64_t)ready_us * g_freq / 1000000u;
+  board_setup(mcu, elf, esc_mode, ready_us, cs_spec, verbose);
   core_put(0x0130, 2, (uint32_t)al0);
   core_put(0x0440, 2, wd0 ? 1u : 0u);
-  {
-    char port;
-    unsigned pin;
-    if (cs_spec) {
-      if (sscanf(cs_spec, "%c:%u", &port, &pin) != 2 || pin > 7) die("--cs PORT:PIN, e.g. H:6");
-    } else if (!strcmp(mcu, "atmega2560") || !strcmp(mcu, "atmega1280")) {
-      port = 'H', pin = 6; /* Mega D9 = PH6 */
-    } else {
-      port = 'B', pin = 1; /* Uno D9 = PB1 */
-    }
-    avr_irq_t* cs = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ(toupper((unsigned char)port)), (int)pin);
-    /* the cores declare SPI without a name (0); newer ones use '0' */
-    g_spi_in = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_INPUT);
-    avr_irq_t* spi_out = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_OUTPUT);
-    if (!g_spi_in || !spi_out) {
-      g_spi_in = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ('0'), SPI_IRQ_INPUT);
-      spi_out = avr_io_getirq(g_avr, AVR_IOCTL_SPI_GETIRQ('0'), SPI_IRQ_OUTPUT);
-    }
-    if (!cs || !g_spi_in || !spi_out) die("no SPI0 / CS port IRQs on %s", mcu);
-    g_spi_in->flags &= (uint8_t)~IRQ_FLAG_FILTERED; /* equal consecutive bytes must arrive */
-    avr_irq_register_notify(cs, cs_hook, 0);
-    avr_irq_register_notify(spi_out, spi_out_hook, 0);
-    if (g_fast_spi) avr_register_io_write(g_avr, SPDR_ADDR, spdr_write_hook, 0);
-  }
-
-  boot_install();
   const uint64_t end = (uint64_t)(ms * (double)g_freq / 1000.0);
   const double t0 = now_wall();
-  const char* stop = "time";
-  uint64_t steps = 0;
-  while (g_avr->cycle < end) {
-    const uint32_t pc = g_avr->pc;
-    if (g_avr->state == cpu_Running && pc + 1 < g_avr->flashend + 1u && g_avr->flash[pc] == 0xA8 &&
-        g_avr->flash[pc + 1] == 0x95)
-      note_wdr(pc);
-    if (g_avr->cycle >= g_prof_next) {
-      g_prof_ring[g_prof_n++ % PROF_RING] = pc;
-      g_prof_next = g_avr->cycle + PROF_PERIOD;
-    }
-    const int st = avr_run(g_avr);
-    if (st == cpu_Done || st == cpu_Crashed) {
-      stop = st == cpu_Done ? "done" : "crashed";
-      break;
-    }
-    if (g_avr->pc == 0 && g_avr->cycle > 0) {
-      if (g_resets < MAX_RESETS) g_reset_cycle[g_resets] = g_avr->cycle;
-      ++g_resets;
-      boot_handover();
-    }
-    while (g_ev_pos < g_ev_len && g_avr->cycle >= g_ev[g_ev_pos].cycle)
-      run_action(g_ev[g_ev_pos++].action);
-    while (g_rx_pos < g_rx_len && g_avr->cycle >= g_rx[g_rx_pos].cycle)
-      avr_raise_irq(g_uart_in, g_rx[g_rx_pos++].byte);
-    if (g_lan.hb_on && g_avr->cycle >= g_lan.hb_next) {
-      core_put(g_lan.hb_addr, 2, (core_get(g_lan.hb_addr, 2) + 1u) & 0xFFFFu);
-      g_lan.hb_next += g_lan.hb_period;
-      ++g_lan.hb_count;
-    }
-    if (wall_limit > 0 && (++steps & 0xFFFFF) == 0 && now_wall() - t0 > wall_limit) {
-      stop = "wall-limit";
-      break;
-    }
-  }
+  const char* why = board_run(end, wall_limit);
+  const char* stop = why ? why : "time";
   const double wall = now_wall() - t0;
   fflush(g_uart_out);
 
@@ -1762,7 +1259,7 @@ int main(int argc, char** argv) {
     /* main-loop iterations ended in each simulated millisecond, for comparisons over the
        same window as a firmware STA line (win_ms ending at its MS stamp) */
     const size_t nms = (size_t)(cyc_ms(g_avr->cycle)) + 1;
-    uint32_t* per_ms = calloc(nms, sizeof *per_ms);
+    uint32_t* per_ms = (uint32_t*)calloc(nms, sizeof *per_ms);
     if (per_ms) {
       uint64_t t = s->first;
       for (size_t k = 0; k < s->iv_len; ++k) {
@@ -1791,7 +1288,7 @@ int main(int argc, char** argv) {
   } else {
     fprintf(report, "  \"loop\": null,\n");
   }
-  report_profile(report, &fw.f);
+  report_profile(report, &g_fw.f);
   fprintf(report, "  \"i2c\": {\"starts\": %u, \"addr_attempts\": {", g_twi_starts);
   int first = 1;
   for (int a = 0; a < 128; ++a)
@@ -1833,19 +1330,21 @@ int main(int argc, char** argv) {
           " \"al_reads\": %llu, \"pram_reads\": %llu, \"pram_writes\": %llu, \"bad_cmds\": %llu,"
           " \"heartbeats\": %llu, \"al\": \"0x%04X\",\n",
           mode_names[esc_mode], (unsigned long long)g_lan.bytes,
-          (unsigned long long)g_lan.transactions, (unsigned long long)g_lan.digital_resets,
-          (unsigned long long)g_lan.byte_test_reads, (unsigned long long)g_lan.byte_test_ok_reads,
-          (unsigned long long)g_lan.hwcfg_ready_reads, (unsigned long long)g_lan.csr_reads,
-          (unsigned long long)g_lan.csr_writes, (unsigned long long)g_lan.al_reads,
-          (unsigned long long)g_lan.pram_reads, (unsigned long long)g_lan.pram_writes,
-          (unsigned long long)g_lan.bad_cmds, (unsigned long long)g_lan.hb_count,
+          (unsigned long long)g_lan.transactions, (unsigned long long)g_esc.digitalResets(),
+          (unsigned long long)g_esc.byteTestReads(), (unsigned long long)g_esc.byteTestOkReads(),
+          (unsigned long long)g_esc.hwCfgReadyReads(), (unsigned long long)g_esc.csrReads(),
+          (unsigned long long)g_esc.csrWrites(), (unsigned long long)g_esc.alStatusReads(),
+          (unsigned long long)g_esc.pramReads(), (unsigned long long)g_esc.pramWrites(),
+          (unsigned long long)g_esc.protocolErrors(), (unsigned long long)g_lan.hb_count,
           core_get(0x0130, 2));
+  const emu::EmuEsc::PramWrite& last = g_esc.lastPramWrite();
   fprintf(report, "    \"inputs\": {\"addr\": \"0x%04X\", \"len\": %u, \"ms\": %.3f, \"hex\": \"",
-          g_lan.last_inputs_addr, g_lan.last_inputs_len, cyc_ms(g_lan.last_inputs_cycle));
-  for (uint32_t k = 0; k < g_lan.last_inputs_len; ++k) fprintf(report, "%02X", g_lan.last_inputs[k]);
+          last.addr, last.len, (double)last.atNs / 1e6);
+  for (uint32_t k = 0; k < last.len && k < sizeof last.data; ++k) fprintf(report, "%02X", last.data[k]);
   fprintf(report, "\"}}\n}\n");
   if (report != stderr) fclose(report);
   if (g_uart_out) fclose(g_uart_out);
   if (g_uart_times) fclose(g_uart_times);
   return strcmp(stop, "crashed") == 0 ? 3 : 0;
 }
+#endif  /* !CC_SIMAVR_LIB */
