@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 
 from cranecat.kinematics import (IKError, crane_to_frame_xyz, forward_xyz, frame_to_crane_xyz,
-                                 knuckle_q3, tof_to_q4)
+                                 knuckle_q3_table, tof_to_q4)
 from cranecat.kinematics.geometry import L1, L2, L3, L5
 
 from . import ik
@@ -37,7 +37,6 @@ from .valve_model import TELESCOPE_PER_M, DeadbandAdapter, GainEstimator, Invers
 
 HEALTH_REQUIRED = ("enc1_ok", "enc2_ok", "enc3_ok", "tof_ok", "imu_ok", "zero_valid")
 HEALTH_MASK = 0b111111          # the same bits in the raw health word (esi/slaves.yaml)
-KNUCKLE_MEMO_SIZE = 8192          # > the 4096 encoder steps of a full turn
 Joints = tuple[float, float, float, float]
 VALVE_CHANNEL = (0, 3, 1, 5)        # q1 slew -> ch 1, q2 boom -> ch 4, q3 jib -> ch 2, q4 -> ch 6
 
@@ -142,9 +141,11 @@ class CranecatController:
                               *g.gain_range)
                 if g.gain_estimate and g.gain_threshold[i] < g.velocity_limit[i] else None)
             for i, name in enumerate(("slew", "boom", "jib", "telescope"))]
-        # (kp, ki, integral bound, velocity limit, end stop low, high) per joint, for the loop.
+        # Per joint, for the loop: kp, ki, integral bound, velocity limit, end stop low, high,
+        # the valve's command_at and its output channel.
         self._joint_gains = tuple(
-            (g.kp[j], g.ki[j], g.integral_limit[j], g.velocity_limit[j], *config.joint_limits[j])
+            (g.kp[j], g.ki[j], g.integral_limit[j], g.velocity_limit[j], *config.joint_limits[j],
+             self.valves[j].command_at, VALVE_CHANNEL[j])
             for j in range(4))
         self.health = SensorHealth(g.stale_timeout_s, g.tof_timeout_s)
         self.observer = TelescopeObserver(g.tof_alpha, g.tof_beta)
@@ -152,10 +153,12 @@ class CranecatController:
         self.last_input: dict | None = None
         self._last_auto: ControlOutput | None = None   # Auto's last output, held over a lost frame
         self._missed = 0                               # consecutive cycles without input data
-        self._knuckle_memo: dict[float, float] = {}
         self._rotator_neutral = rotator_pulse(Sticks(), config.servo)
         self.mode = IDLE
         self.ref_f = (0.0, 0.0, 0.0)
+        self._ref_s: tuple = (None, 0.0, (0.0, 0.0, 0.0), False)   # (ref_f, tilt, ref_s, inside the box)
+        (x_lo, x_hi), (y_lo, y_hi), (z_lo, z_hi) = config.workspace
+        self._box = x_lo, x_hi, y_lo, y_hi, z_lo, z_hi
         self.heave_on = False
         self.q_ref: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.q4_ref = 0.0
@@ -164,22 +167,12 @@ class CranecatController:
         # Per-cycle constants, looked up once (the configuration is fixed for a controller).
         self._telescope_step = g.telescope_rate_limit * dt
         self._telescope_plan = (g.reach_ratio, config.joint_limits[3], g.telescope_margin)
-        # (valve.command_at, output channel) per joint, in joint order.
-        self._valve_commands = tuple(zip((v.command_at for v in self.valves), VALVE_CHANNEL))
 
     # --- measurement ---
     def _measure(self, rec: dict) -> tuple[float, float, float, float]:
         q4 = self.observer.update(tof_to_q4(rec["tof_mm"]), bool(rec.get("tof_fresh")),
                                   self.w_last[3], self.dt)
-        # The AS5600 has 4096 steps, so the linkage conversion is memoised per reading.
-        encoder3 = rec["encoder3_rad"]
-        memo = self._knuckle_memo
-        q3 = memo.get(encoder3)
-        if q3 is None:
-            if len(memo) > KNUCKLE_MEMO_SIZE:
-                memo.clear()
-            q3 = memo[encoder3] = knuckle_q3(encoder3)
-        return -rec["encoder1_rad"], -rec["encoder2_rad"], q3, q4
+        return -rec["encoder1_rad"], -rec["encoder2_rad"], knuckle_q3_table(rec["encoder3_rad"]), q4
 
     def _tilt(self, rec: dict) -> tuple[float, float]:
         """Tilt used for heave (rad, predicted over the lead) and its rate (rad/s)."""
@@ -261,18 +254,25 @@ class CranecatController:
                 self.ref_f = crane_to_frame_xyz(*pos, theta)
         else:
             v_f = v_preview = cartesian_velocity(sticks, cfg.joystick.cartesian_speed)
-        fx, fy, fz = self.ref_f
+        # The reference in {s} and whether it is inside the box carry over from the last cycle
+        # while {f} and the tilt stay the same, so a cycle transforms the reference once.
+        ref_f = self.ref_f
+        last_f, last_theta, ref_s, inside = self._ref_s
+        if last_f is not ref_f or last_theta != theta:
+            ref_s = frame_to_crane_xyz(*ref_f, theta)
+            inside = _inside(ref_s, self._box)
         if v_f[0] or v_f[1] or v_f[2]:
-            ref_s = frame_to_crane_xyz(fx, fy, fz, theta)
-            if not _inside(ref_s, workspace):
+            if not inside:
                 v_f = limit_to_box(v_f, ref_s, workspace)
-            self.ref_f = fx, fy, fz = fx + v_f[0] * dt, fy + v_f[1] * dt, fz + v_f[2] * dt
-        ref_s = frame_to_crane_xyz(fx, fy, fz, theta)
+            ref_f = self.ref_f = ref_f[0] + v_f[0] * dt, ref_f[1] + v_f[1] * dt, ref_f[2] + v_f[2] * dt
+            ref_s = frame_to_crane_xyz(*ref_f, theta)
+            inside = _inside(ref_s, self._box)
+        self._ref_s = ref_f, theta, ref_s, inside
         # Feed-forward velocity: a pre-made path is known ahead, so it is previewed by the
         # actuator lag; joystick velocities are used as they come.
         v_ff = v_f
         if path_mode:
-            v_ff = v_preview if _inside(ref_s, workspace) else limit_to_box(v_preview, ref_s, workspace)
+            v_ff = v_preview if inside else limit_to_box(v_preview, ref_s, workspace)
         v_s = _velocity_in_crane(self.ref_f, v_ff, theta, theta_rate) if self.heave_on else v_ff
 
         # Telescope plan (rate limited) and the joint references at the observed q4.
@@ -292,48 +292,51 @@ class CranecatController:
             ik_ok = False             # hold the last reachable joint reference
             ff = (0.0, 0.0, 0.0)
         q_ref = (self.q_ref[0], self.q_ref[1], self.q_ref[2], q4_ref)
-        w = self._joint_loop(q, q_ref, (*ff, q4_ref_dot))
         servo = cfg.servo
         rotator = self._rotator_neutral if sticks.right_x == 0.0 else rotator_pulse(sticks, servo)
         counts = [0, 0, rotator, 0, claw_pulse(op, servo), 0]
-        # Telescope extension for the valve model, once per cycle (InverseValve.command).
+        # Telescope extension for the valve model, once per cycle (InverseValve.command_at).
         extension = q[3] * TELESCOPE_PER_M
         extension = 0.0 if extension < 0.0 else 1.0 if extension > 1.0 else extension
-        for (command_at, channel), w_j, q_j, ref_j in zip(self._valve_commands, w, q, q_ref):
-            counts[channel] = command_at(w_j, extension, q_j, ref_j, dt)
+        w = self._joint_loop(q, q_ref, (*ff, q4_ref_dot), extension, counts)
         return ControlOutput(counts=counts, mode=AUTO, q=q, pos=pos, pos_ref=ref_s, q_ref=q_ref, u=w,
                              tilt_deg=math.degrees(theta) if theta else 0.0, heave_active=self.heave_on,
                              path_running=path.start_s is not None, ik_ok=ik_ok)
 
-    def _joint_loop(self, q, q_ref, feed_forward) -> list[float]:
+    def _joint_loop(self, q, q_ref, feed_forward, extension: float, counts: list[int]) -> list[float]:
+        """Joint commands w (returned) and their valve counts (into `counts`, by channel); each
+        valve's online estimators learn from this cycle (InverseValve.command_at)."""
         dt = self.dt
         integral = self.integral
         w = []
-        for j, (kp, ki, bound, limit, lo, hi), q_j, ref_j, ff_j in zip(
-                range(4), self._joint_gains, q, q_ref, feed_forward):
-            e = ref_j - q_j
-            i_j = integral[j]
-            command = ff_j + kp * e + ki * i_j
-            blocked = (q_j <= lo and command < 0.0) or (q_j >= hi and command > 0.0)
-            saturated = (command >= limit or command <= -limit) and command * e > 0.0
-            if not blocked and not saturated:       # anti-windup: conditional integration
-                value = i_j + e * dt
-                integral[j] = bound if value > bound else -bound if value < -bound else value
-            if blocked:
-                command = 0.0                       # end stop: no motion toward it
-            elif command > limit:
+        for j, (kp, ki, bound, limit, lo, hi, command_at, channel) in enumerate(self._joint_gains):
+            q_j = q[j]
+            e = q_ref[j] - q_j
+            command = feed_forward[j] + kp * e + ki * integral[j]
+            if (q_j <= lo and command < 0.0) or (q_j >= hi and command > 0.0):
+                command = 0.0                       # end stop: no motion toward it, no integration
+                integrate = False
+            # Anti-windup: no integration while the command saturates in the error's direction.
+            elif command >= limit:
+                integrate = e <= 0.0
                 command = limit
-            elif command < -limit:
+            elif command <= -limit:
+                integrate = e >= 0.0
                 command = -limit
+            else:
+                integrate = True
+            if integrate:
+                value = integral[j] + e * dt
+                integral[j] = bound if value > bound else -bound if value < -bound else value
             w.append(command)
+            counts[channel] = command_at(command, extension, q_j, q_ref[j], dt)
         self.w_last = w
         return w
 
 
 def _inside(p, box) -> bool:
-    """Strictly inside the workspace box: no axis needs the limit rule."""
-    (x_lo, x_hi), (y_lo, y_hi), (z_lo, z_hi) = box
-    return x_lo < p[0] < x_hi and y_lo < p[1] < y_hi and z_lo < p[2] < z_hi
+    """Strictly inside the workspace box (x_lo, x_hi, y_lo, y_hi, z_lo, z_hi): no axis needs the limit rule."""
+    return box[0] < p[0] < box[1] and box[2] < p[1] < box[3] and box[4] < p[2] < box[5]
 
 
 def _velocity_in_crane(ref_f, v_f, theta: float, theta_rate: float) -> tuple[float, float, float]:
