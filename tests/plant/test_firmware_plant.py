@@ -97,3 +97,31 @@ def test_output_firmware_clamps_after_the_heartbeat_moves_and_the_plant_follows(
         out = _cycle(io, k * 0.01, heartbeat=5 + k, servo_boom=460)["output_slave"]
     assert not out["forced_neutral"] and out["clamped"] and out["applied_boom"] == 450
     assert plant.q[1] != q2                                          # the PCA9685 pulse moved the boom
+
+
+def _tof_half_step_s(variant: str) -> float:
+    """Time the published ToF range takes to reach half of a 70 mm step."""
+    from cranecat.emu.firmware_slaves import FirmwareInputSlave
+    from cranecat.pdo import codec
+
+    tx = codec("input_slave", "tx")
+    slave = FirmwareInputSlave(variant)
+    slave.set_inputs([100, 200, 300], 80.0, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    slave.begin()
+    slave.run_until(3.0)
+    slave.set_inputs([100, 200, 300], 150.0, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    t = 3.0
+    while t < 6.0:
+        t += 0.01
+        slave.run_until(t)
+        if tx.decode(bytes(slave.master_read()))["tof_mm"] >= 115.0:
+            break
+    slave.close()
+    return t - 3.0
+
+
+def test_seed_comparison_build_averages_the_tof_like_the_seed():
+    # seed-facts: the seed publishes a 32-sample moving average of the completed ranges;
+    # the default build publishes each range itself.
+    assert _tof_half_step_s("ma32") > 0.4
+    assert _tof_half_step_s("complementary") < 0.1

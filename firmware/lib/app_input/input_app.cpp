@@ -249,7 +249,7 @@ void InputApp::runStep(uint8_t step, uint32_t now) {
       tof_.poll();
       uint16_t mm;
       if (tof_.takeRange(&mm) && tof_.rangeValid()) {
-        tofMm_ = (float)mm;
+        tofMm_ = range_.update(mm);
         tofFresh_ = true;
       }
       return;
@@ -417,7 +417,7 @@ bool InputApp::finishSlot(Slot& s, uint32_t now) {
     tof_.finishStep(s.x[s.tof].status, s.tofBuf);
     uint16_t mm;
     if (tof_.takeRange(&mm) && tof_.rangeValid()) {
-      tofMm_ = (float)mm;
+      tofMm_ = range_.update(mm);
       tofFresh_ = true;
     }
   }

@@ -170,6 +170,7 @@ class InputApp {
   bool valuesDue_ = false;  // a set completed since fillValues()
   bool tofFresh_ = false;
   float tofMm_ = 0.0f;
+  RangeFilter range_;  // MA-32 build: the seed's average of the ranges
   float tiltDeg_ = 0.0f, rollDeg_ = 0.0f, pitchDeg_ = 0.0f, rateDps_ = 0.0f;
   float dpsPerLsb_ = 0.0f;
   // accelerometer samples summed for the next filter correction

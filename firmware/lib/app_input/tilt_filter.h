@@ -125,11 +125,29 @@ class MovingAverageTilt {
   bool init_ = false;
 };
 
+// The published ToF range. The MA-32 build carries the seed sketch's sensor processing:
+// each completed range goes through a 32-sample moving average, as the tilt does; the
+// default build publishes the range itself.
+class AveragedRange {
+ public:
+  float update(uint16_t mm) { return ma_.update((float)mm); }
+
+ private:
+  MovingAverage<32> ma_;
+};
+
+class PlainRange {
+ public:
+  float update(uint16_t mm) { return (float)mm; }
+};
+
 #if defined(CC_TILT_FILTER_MA32)
 typedef MovingAverageTilt TiltFilter;
+typedef AveragedRange RangeFilter;
 #define CC_TILT_FILTER_NAME "ma32"
 #else
 typedef ComplementaryTilt TiltFilter;
+typedef PlainRange RangeFilter;
 #define CC_TILT_FILTER_NAME "complementary"
 #endif
 
