@@ -20,7 +20,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from .segment import ExpectedSlave, FoundSlave
+from .segment import ExpectedSlave, FoundSlave, expected_segment
 
 
 @dataclass(frozen=True)
@@ -111,9 +111,11 @@ class RecoveryEvent:
 class Bus(ABC):
     """One EtherCAT segment behind one network interface."""
 
-    def __init__(self, iface: str, config: BusConfig | None = None):
+    def __init__(self, iface: str, config: BusConfig | None = None,
+                 expected: list[ExpectedSlave] | None = None):
         self.iface = iface
         self.options = config or BusConfig()
+        self._expected = expected   # None: esi/segment.yaml's order, read on first use
 
     # -- life cycle ------------------------------------------------------------------------
     @abstractmethod
@@ -160,9 +162,11 @@ class Bus(ABC):
 
     # -- queries ---------------------------------------------------------------------------
     @property
-    @abstractmethod
     def expected(self) -> list[ExpectedSlave]:
         """The YAML's devices in bus order."""
+        if self._expected is None:
+            self._expected = expected_segment()
+        return self._expected
 
     @property
     def degraded(self) -> bool:

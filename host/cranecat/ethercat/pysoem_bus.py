@@ -9,7 +9,7 @@ from .bus import Bus, BusConfig, ExchangeResult, RecoveryEvent, SlaveStatus
 from .errors import InterfaceError, NoSlavesError, NotConfiguredError, StateError
 from .recovery import SlaveSupervisor
 from .rxqueue import SoemSocket
-from .segment import ExpectedSlave, FoundSlave, check_identities, check_sizes, expected_segment
+from .segment import ExpectedSlave, FoundSlave, check_identities, check_sizes
 from .states import AlState, describe_al_status, state_name
 
 STATE_POLL_US = 50_000
@@ -34,11 +34,10 @@ class PysoemBus(Bus):
 
     def __init__(self, iface: str, config: BusConfig | None = None,
                  expected: list[ExpectedSlave] | None = None, netns: str | None = None):
-        super().__init__(iface, config)
+        super().__init__(iface, config, expected)
         self.netns = netns  # open the raw socket inside this network namespace
         self._pysoem = _import_pysoem()
         self._master: Any = None          # pysoem.Master once open()
-        self._expected = expected
         self._found: list[FoundSlave] = []
         self._mapped = False
         self._supervisor: SlaveSupervisor | None = None
@@ -49,12 +48,6 @@ class PysoemBus(Bus):
         self.foreign_replies = 0
 
     # -- queries ---------------------------------------------------------------------------
-    @property
-    def expected(self) -> list[ExpectedSlave]:
-        if self._expected is None:
-            self._expected = expected_segment()
-        return self._expected
-
     @property
     def master(self):
         """The pysoem Master (for EEPROM access and diagnostics)."""

@@ -27,7 +27,7 @@ from cranecat.emu.sii import SM_TYPE_INPUTS, SM_TYPE_OUTPUTS, process_data_sm
 from cranecat.esi import sii as sii_format
 from cranecat.ethercat.bus import Bus, BusConfig, ExchangeResult, RecoveryEvent, SlaveStatus
 from cranecat.ethercat.errors import EepromError, NoSlavesError, NotConfiguredError, StateError
-from cranecat.ethercat.segment import ExpectedSlave, FoundSlave, check_identities, check_sizes, expected_segment
+from cranecat.ethercat.segment import ExpectedSlave, FoundSlave, check_identities, check_sizes
 from cranecat.ethercat.states import AlState, describe_al_status, state_name
 
 FIRST_STATION = 0x1001
@@ -83,13 +83,12 @@ class InProcessBus(Bus):
                  emulated: EmulatedSegment | None = None, app: str = "plant",
                  plant_setup: PlantSetup | None = None, clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep, expected: list[ExpectedSlave] | None = None):
-        super().__init__(iface, config)
+        super().__init__(iface, config, expected)
         self.clock = clock
         self._sleep = sleep
         self._app = app
         self._plant_setup = plant_setup or PlantSetup()
         self.emulated = emulated
-        self._expected = expected
         self._found: list[FoundSlave] = []
         self._layout: list[tuple[int, int, int, int, int]] = []   # station, out len, in len, out log, in log
         self._iomap = 0
@@ -258,12 +257,6 @@ class InProcessBus(Bus):
         return statuses
 
     # -- process data ------------------------------------------------------------------------
-    @property
-    def expected(self) -> list[ExpectedSlave]:
-        if self._expected is None:
-            self._expected = expected_segment()
-        return self._expected
-
     @property
     def expected_wkc(self) -> int:
         return sum(wkc_contribution(i, o) for _, o, i, _, _ in self._layout)
